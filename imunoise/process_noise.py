@@ -52,10 +52,6 @@ from imunoise.constants import (
     OMEGA_EARTH,
     WGS84_A,
     WGS84_E2,
-    WGS84_F,
-    WGS84_GAMMA_E,
-    WGS84_GM,
-    WGS84_SOMIGLIANA_K,
 )
 from imunoise.discrete import (
     AxisDiscrete,
@@ -69,14 +65,13 @@ from imunoise.discrete import (
 )
 from imunoise.errors import InputError
 from imunoise.models import GaussMarkov, NoiseModel
+from imunoise.nav.earth import _gravity_and_gradient as _earth_gravity_and_gradient
 
 __all__ = [
     "DEFAULT_LATITUDE", "LAYOUTS", "AxisDiscrete", "DiscreteGM", "ErrorStateModel", "Nominal",
     "SensorDiscrete", "build", "discrete", "discretize", "error_dynamics", "normal_gravity",
     "van_loan",
 ]
-
-_WGS84_M = OMEGA_EARTH**2 * WGS84_A**2 * WGS84_A * (1.0 - WGS84_F) / WGS84_GM
 
 #: Default nominal latitude, rad (45°).
 DEFAULT_LATITUDE: float = 45.0 * DEG
@@ -90,19 +85,12 @@ _SF = tuple(f"{p}_{a}" for p in ("sa", "sg") for a in "xyz")
 
 
 def _gravity_and_gradient(lat: float, h: float) -> tuple[float, float, float]:
-    """Normal gravity g (m/s²), ∂g/∂L (m/s²/rad) and ∂g/∂h (1/s²) (Somigliana + NIMA 4-3)."""
-    s, c = math.sin(lat), math.cos(lat)
-    d = 1.0 - WGS84_E2 * s * s
-    g0 = WGS84_GAMMA_E * (1.0 + WGS84_SOMIGLIANA_K * s * s) / math.sqrt(d)
-    dg0 = WGS84_GAMMA_E * s * c * (2.0 * WGS84_SOMIGLIANA_K / math.sqrt(d)
-                                   + (1.0 + WGS84_SOMIGLIANA_K * s * s) * WGS84_E2 / d**1.5)
-    a, f = WGS84_A, WGS84_F
-    lin = 2.0 / a * (1.0 + f + _WGS84_M - 2.0 * f * s * s)
-    br = 1.0 - lin * h + 3.0 * h * h / a**2
-    g = g0 * br
-    dg_dlat = dg0 * br + g0 * (8.0 * f * s * c / a) * h
-    dg_dh = g0 * (-lin + 6.0 * h / a**2)
-    return g, dg_dlat, dg_dh
+    """Normal gravity g (m/s²), ∂g/∂L (m/s²/rad) and ∂g/∂h (1/s²) (Somigliana + NIMA 4-3).
+
+    The model lives in :mod:`imunoise.nav.earth`; this wrapper returns plain floats.
+    """
+    g, dg_dlat, dg_dh = _earth_gravity_and_gradient(lat, h)
+    return float(g), float(dg_dlat), float(dg_dh)
 
 
 def normal_gravity(latitude: float, height: float) -> float:

@@ -1,0 +1,1 @@
+"""Navigation: geodesy (:mod:`imunoise.nav.earth`), time, attitude, mechanization and the filter."""

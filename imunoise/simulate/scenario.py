@@ -1,0 +1,584 @@
+"""Drive scenario files (TOML) → :class:`DriveConfig` (trajectory scenario + sensor options).
+
+Bundled scenarios live in the top-level ``scenarios/`` folder, installed as the package data
+``imunoise.scenarios``; :func:`scenario_names` lists them and :func:`load_scenario` takes a
+bundled name (``"urban_block"``) or the path of a user file.
+
+Schema
+------
+Units are part of the key names (``_s``, ``_m``, ``_deg``, ``_kmh``, ``_mps``, ``_hz``); every
+value is a TOML number (integer or float; booleans, strings, NaN and inf are refused) unless
+stated otherwise. Every table and key is optional except ``[origin]`` lat/lon and at least one
+``[[segment]]``::
+
+    name = "urban_block"            # default: the file name without .toml
+    description = "..."             # free text
+    noise = "adis16465-1"           # default noise model when the CLI gives none: a datasheet
+                                    # name, or a path (relative to this file) of a datasheet /
+                                    # spec TOML or an `imunoise analyze --json` document
+    static_start_s = 60             # standstill before the first segment (default 60 s)
+    static_end_s = 10               # standstill after the last one (default 10 s)
+
+    [origin]
+    lat_deg = 45.0628               # required, geodetic latitude of frame 0, deg (|lat| < 90)
+    lon_deg = 7.6624                # required, deg
+    h_m = 290.0                     # ellipsoidal height of the road plane at the origin, m
+    heading_deg = 0.0               # initial heading of body x, deg counter-clockwise from East
+
+    [vehicle]                       # overrides of Vehicle fields (defaults: a mid-size car)
+    wheelbase_m = 2.7               # d_FB
+    track_m = 1.6                   # d_LR
+    wheel_radius_m = 0.31           # nominal (and true, see [wheels]) rolling radius
+    gamma_v_per_s = 0.5             # speed lag rate γ_v (eq. 53), 1/s
+    gamma_theta_per_s = 2.0         # steering lag rate γ_θ, 1/s
+    gamma_h_per_s = 2.0             # velocity-memory rate γ_h (eq. 54), 1/s
+    c_m = 0.0                       # slip weight of eq. 55, 0 <= c_m < 1
+    suspension_hz = 1.3             # roll/pitch natural frequency f_n: γ_ω = (2π f_n)²
+    zeta = 0.6                      # roll/pitch damping ratio
+    roll_gradient_deg_per_g = 5.0   # body roll per lateral acceleration, °/g
+    pitch_gradient_deg_per_g = 2.5  # body pitch (nose down) per deceleration, °/g
+    lever_arm_m = [-1.2, 0.0, 0.3]  # IMU from the front-axle centre F, body x fwd, y left, z up
+    max_steer_deg = 35.0            # largest |θ_S| a segment may ask for
+
+    [imu]
+    rate_hz = 200                   # IMU rate; also the trajectory integration step
+    output = "rate"                 # "rate" (rad/s, m/s²) or "increment" (rad, m/s)
+    earth_rotation = true           # Earth rate on the gyros, Coriolis on the accelerometers
+    quantize = true                 # apply the model's quantization as a real quantizer
+    scale_factor = true             # draw and apply the model's scale-factor errors
+    bias_instability = "auto"       # "auto" | "flicker" | "model" (see simulate.noise)
+
+    [gnss]
+    enabled = true
+    rate_hz = 1.0                   # must divide the IMU rate
+    sigma_h_m = 0.5                 # 1-σ per horizontal axis (East and North each)
+    sigma_v_m = 1.0                 # 1-σ Up
+    sigma_vel_mps = 0.05            # 1-σ per ENU velocity axis
+    correlation_time_s = 0.0        # 0: white; > 0: first-order Gauss-Markov position errors
+    lever_arm_m = [0.0, 0.0, 1.0]   # antenna relative to the IMU, body frame
+    outages = [[300.0, 360.0]]      # closed windows [t0, t1] (s from the drive start) w/o fixes
+    velocity = true                 # output the velocity solution
+
+    [wheels]
+    enabled = true
+    rate_hz = 10.0                  # must divide the IMU rate
+    sigma_mps = 0.02                # white noise per wheel-speed sample
+    ticks_per_rev = 0               # encoder teeth (0: no tick quantization; e.g. 48, 96)
+    radius_scale_error = [0, 0, 0, 0]   # ε per wheel FL FR BL BR: true radius (1 + ε) × nominal
+    steer_sigma_deg = 0.0           # white noise of the steering-angle reading
+    steer_lsb_deg = 0.0             # resolution of the steering-angle reading
+    signed = true                   # direction-aware wheel-speed sensors
+    wheels = ["FL", "FR", "BL", "BR"]   # which wheels are written
+
+    [[segment]]                     # one per manoeuvre, in order (at least one)
+    duration_s = 20.0               # > 0, a whole number of IMU steps ... or, instead,
+    # turn_deg = -90.0              # the heading change: duration = |turn| d_FB / |v sin θ_S|
+    speed_kmh = 40.0                # or speed_mps; the reference v̄_S (< 0: reverse)
+    steer_deg = 0.0                 # reference θ̄_S of the virtual centre wheel (+ = left)
+    repeat = 1                      # the segment repeated n times
+    note = "straight"               # free text
+
+``turn_deg`` is approximate: it uses the kinematic yaw rate ``v̄_S sin θ̄_S / d_FB`` of the
+references (the lags of eq. 53 shift the turn in time but keep its integral only when speed and
+steer settle; the sign must be that of ``v̄_S θ̄_S``). Its duration is rounded to IMU steps.
+
+Time in ``outages`` counts from the start of the drive (t = 0 at the start of
+``static_start_s``). Errors are :class:`ScenarioError` (an :class:`~imunoise.errors.InputError`)
+naming the file and the field, e.g. ``urban_block.toml: segment[3].speed_kmh: expected a
+number, got 'fast'``; segment indices are 0-based.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import os
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, NoReturn
+
+from imunoise.constants import DEG, STANDARD_GRAVITY
+from imunoise.errors import InputError
+from imunoise.simulate._sensor_options import (
+    BIAS_INSTABILITY_MODES,
+    IMU_OUTPUTS,
+    GnssOptions,
+    ImuOptions,
+    WheelOptions,
+)
+from imunoise.simulate.trajectory import Scenario, Segment, Vehicle
+
+__all__ = ["DriveConfig", "ScenarioError", "load_scenario", "loads_scenario", "parse_scenario",
+           "scenario_names"]
+
+_PACKAGE = "imunoise.scenarios"
+#: Largest drive accepted, s (one day; the truth and the IMU file grow linearly with it).
+MAX_DURATION_S = 86400.0
+_KMH = 1000.0 / 3600.0
+
+
+class ScenarioError(InputError):
+    """A scenario file or name is invalid; the message names the file and the field."""
+
+
+@dataclass(frozen=True)
+class DriveConfig:
+    """A complete drive: the trajectory :class:`Scenario` and the options of each sensor.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        Segments, vehicle, origin, heading, IMU rate, Earth rotation, static periods.
+    imu : ImuOptions
+        IMU output kind and error switches.
+    gnss : GnssOptions
+        Receiver options (``enabled=False``: no GNSS).
+    wheels : WheelOptions
+        Wheel-speed / steering-angle options (``enabled=False``: none).
+    noise : str or None
+        Default noise model (datasheet name or file path), used when the caller gives none.
+    name, description : str
+        Label and free text.
+    source : str
+        The file it came from (``"<mapping>"`` for an in-memory document).
+    """
+
+    scenario: Scenario
+    imu: ImuOptions = dataclasses.field(default_factory=ImuOptions)
+    gnss: GnssOptions = dataclasses.field(default_factory=GnssOptions)
+    wheels: WheelOptions = dataclasses.field(default_factory=WheelOptions)
+    noise: str | None = None
+    name: str = "drive"
+    description: str = ""
+    source: str = "<mapping>"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (SI)."""
+        return {"name": self.name, "description": self.description, "source": self.source,
+                "noise": self.noise, "duration": self.scenario.duration,
+                "scenario": self.scenario.to_dict(), "imu": self.imu.to_dict(),
+                "gnss": self.gnss.to_dict(), "wheels": self.wheels.to_dict()}
+
+
+# ----------------------------------------------------------------------------- field readers
+
+class _Reader:
+    """Typed access to TOML tables; every failure names ``label: field``."""
+
+    def __init__(self, label: str) -> None:
+        self.label = label
+
+    def fail(self, fld: str, msg: str) -> NoReturn:
+        raise ScenarioError(f"{self.label}: {fld}: {msg}")
+
+    def table(self, doc: Mapping[str, Any], key: str, allowed: tuple[str, ...],
+              fld: str | None = None) -> Mapping[str, Any]:
+        fld = fld or key
+        t = doc.get(key, {})
+        if not isinstance(t, Mapping):
+            self.fail(fld, f"expected a table [{key}], got {type(t).__name__} {t!r}")
+        self.keys(t, allowed, fld)
+        return t
+
+    def keys(self, t: Mapping[str, Any], allowed: tuple[str, ...], fld: str) -> None:
+        unknown = sorted(set(t) - set(allowed))
+        if unknown:
+            hint = ""
+            close = difflib.get_close_matches(unknown[0], allowed, n=1)
+            if close:
+                hint = f" (did you mean {close[0]!r}?)"
+            self.fail(f"{fld}.{unknown[0]}" if fld else unknown[0],
+                      f"unknown key{hint}; expected one of {', '.join(allowed)}")
+
+    def number(self, t: Mapping[str, Any], key: str, fld: str, default: float | None = None,
+               *, positive: bool = False, nonnegative: bool = False) -> float:
+        """``t[key]`` as a finite float; ``default`` when absent (None: the key is required)."""
+        f = f"{fld}.{key}" if fld else key
+        if key not in t:
+            if default is None:
+                self.fail(f, "missing required key")
+            return default
+        v = t[key]
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            self.fail(f, f"expected a number, got {v!r}")
+        x = float(v)
+        if not math.isfinite(x):
+            self.fail(f, f"must be a finite number, got {v!r}")
+        if positive and x <= 0.0:
+            self.fail(f, f"must be > 0, got {v!r}")
+        if nonnegative and x < 0.0:
+            self.fail(f, f"must be >= 0, got {v!r}")
+        return x
+
+    def optional(self, t: Mapping[str, Any], key: str, fld: str) -> float | None:
+        """``t[key]`` as a finite float, or None when absent."""
+        return self.number(t, key, fld, 0.0) if key in t else None
+
+    def integer(self, t: Mapping[str, Any], key: str, fld: str, default: int, lo: int) -> int:
+        f = f"{fld}.{key}" if fld else key
+        v = t.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, int):
+            self.fail(f, f"expected an integer, got {v!r}")
+        if v < lo:
+            self.fail(f, f"must be >= {lo}, got {v!r}")
+        return int(v)
+
+    def boolean(self, t: Mapping[str, Any], key: str, fld: str, default: bool) -> bool:
+        v = t.get(key, default)
+        if not isinstance(v, bool):
+            self.fail(f"{fld}.{key}" if fld else key, f"expected true or false, got {v!r}")
+        return v
+
+    def string(self, t: Mapping[str, Any], key: str, fld: str, default: str | None,
+               choices: tuple[str, ...] | None = None) -> str | None:
+        f = f"{fld}.{key}" if fld else key
+        v = t.get(key, default)
+        if v is None:
+            return None
+        if not isinstance(v, str):
+            self.fail(f, f"expected a string, got {v!r}")
+        if choices is not None and v not in choices:
+            self.fail(f, f"{v!r} is not one of {', '.join(map(repr, choices))}")
+        return v
+
+    def numbers(self, t: Mapping[str, Any], key: str, fld: str, n: int,
+                default: tuple[float, ...]) -> tuple[float, ...]:
+        f = f"{fld}.{key}" if fld else key
+        v = t.get(key, list(default))
+        if not isinstance(v, list) or len(v) != n:
+            self.fail(f, f"expected a list of {n} numbers, got {v!r}")
+        out = []
+        for i, x in enumerate(v):
+            if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+                self.fail(f"{f}[{i}]", f"expected a finite number, got {x!r}")
+            out.append(float(x))
+        return tuple(out)
+
+
+# ----------------------------------------------------------------------------- sections
+
+_TOP = ("name", "description", "noise", "static_start_s", "static_end_s", "origin", "vehicle",
+        "imu", "gnss", "wheels", "segment")
+_ORIGIN = ("lat_deg", "lon_deg", "h_m", "heading_deg")
+#: [vehicle] key → (Vehicle field, factor to SI, or a conversion function).
+_VEHICLE: dict[str, tuple[str, float | Callable[[float], float]]] = {
+    "wheelbase_m": ("wheelbase", 1.0),
+    "track_m": ("track", 1.0),
+    "wheel_radius_m": ("wheel_radius", 1.0),
+    "gamma_v_per_s": ("gamma_v", 1.0),
+    "gamma_theta_per_s": ("gamma_theta", 1.0),
+    "gamma_h_per_s": ("gamma_h", 1.0),
+    "c_m": ("c_m", 1.0),
+    "suspension_hz": ("gamma_omega", lambda f: (2.0 * math.pi * f) ** 2),
+    "zeta": ("zeta", 1.0),
+    "roll_gradient_deg_per_g": ("roll_gradient", DEG / STANDARD_GRAVITY),
+    "pitch_gradient_deg_per_g": ("pitch_gradient", DEG / STANDARD_GRAVITY),
+    "max_steer_deg": ("max_steer", DEG),
+}
+_IMU = ("rate_hz", "output", "earth_rotation", "quantize", "scale_factor", "bias_instability")
+_GNSS = ("enabled", "rate_hz", "sigma_h_m", "sigma_v_m", "sigma_vel_mps", "correlation_time_s",
+         "lever_arm_m", "outages", "velocity")
+_WHEELS = ("enabled", "rate_hz", "sigma_mps", "ticks_per_rev", "radius_scale_error",
+           "steer_sigma_deg", "steer_lsb_deg", "signed", "wheels")
+_SEGMENT = ("duration_s", "turn_deg", "speed_kmh", "speed_mps", "steer_deg", "repeat", "note")
+
+
+def _whole_steps(rd: _Reader, fld: str, seconds: float, rate: float) -> None:
+    n = seconds * rate
+    if abs(n - round(n)) > 1e-6:
+        rd.fail(fld, f"{seconds!r} s is not a whole number of IMU steps (1/{rate:g} s); use "
+                     f"e.g. {round(n) / rate!r} s")
+
+
+def _vehicle(rd: _Reader, doc: Mapping[str, Any]) -> Vehicle:
+    t = rd.table(doc, "vehicle", (*_VEHICLE, "lever_arm_m"))
+    kw: dict[str, Any] = {}
+    for key, (fld, conv) in _VEHICLE.items():
+        v = rd.optional(t, key, "vehicle")
+        if v is not None:
+            kw[fld] = conv(v) if callable(conv) else v * conv
+    if "lever_arm_m" in t:
+        kw["lever_arm_b"] = rd.numbers(t, "lever_arm_m", "vehicle", 3, (0.0, 0.0, 0.0))
+    try:
+        return Vehicle(**kw)
+    except InputError as exc:
+        msg = str(exc)
+        keys = {f: k for k, (f, _) in _VEHICLE.items()} | {"lever_arm_b": "lever_arm_m"}
+        for f, k in keys.items():
+            if msg.startswith(f"Vehicle.{f}: "):
+                rd.fail(f"vehicle.{k}", msg[len(f"Vehicle.{f}: "):])
+        rd.fail("vehicle", msg)
+
+
+def _segments(rd: _Reader, doc: Mapping[str, Any], veh: Vehicle,
+              rate: float) -> tuple[Segment, ...]:
+    raw = doc.get("segment")
+    if raw is None:
+        rd.fail("segment", "missing: give at least one [[segment]] table")
+    if not isinstance(raw, list) or not raw:
+        rd.fail("segment", f"expected an array of tables [[segment]], got {raw!r}")
+    out: list[Segment] = []
+    for i, s in enumerate(raw):
+        fld = f"segment[{i}]"
+        if not isinstance(s, Mapping):
+            rd.fail(fld, f"expected a table, got {s!r}")
+        rd.keys(s, _SEGMENT, fld)
+        if ("speed_kmh" in s) == ("speed_mps" in s):
+            rd.fail(fld, "give exactly one of speed_kmh, speed_mps")
+        if ("duration_s" in s) == ("turn_deg" in s):
+            rd.fail(fld, "give exactly one of duration_s, turn_deg")
+        if "speed_kmh" in s:
+            speed = rd.number(s, "speed_kmh", fld) * _KMH
+        else:
+            speed = rd.number(s, "speed_mps", fld)
+        steer_deg = rd.number(s, "steer_deg", fld, 0.0)
+        steer = steer_deg * DEG
+        if abs(steer) > veh.max_steer:
+            rd.fail(f"{fld}.steer_deg", f"|{steer_deg:g}|° exceeds the vehicle's max_steer "
+                                        f"({veh.max_steer / DEG:g}°)")
+        if "duration_s" in s:
+            duration = rd.number(s, "duration_s", fld, positive=True)
+            _whole_steps(rd, f"{fld}.duration_s", duration, rate)
+        else:
+            turn = rd.number(s, "turn_deg", fld)
+            rate_yaw = speed * math.sin(steer) / veh.wheelbase   # ψ̇ of the references, rad/s
+            if turn == 0.0 or rate_yaw == 0.0 or (turn > 0) != (rate_yaw > 0):
+                rd.fail(f"{fld}.turn_deg", f"a turn of {turn:g}° needs a non-zero speed and "
+                                           "steer whose product has the sign of the turn "
+                                           "(+ = left, counter-clockwise)")
+            steps = round(turn * DEG / rate_yaw * rate)
+            if steps < 1:
+                rd.fail(f"{fld}.turn_deg", f"{turn:g}° takes less than one IMU step")
+            duration = steps / rate
+        rd.string(s, "note", fld, "")
+        n = rd.integer(s, "repeat", fld, 1, 1)
+        try:
+            seg = Segment(duration, speed, steer)
+        except InputError as exc:
+            rd.fail(fld, str(exc))
+        out.extend([seg] * n)
+    return tuple(out)
+
+
+def _noise(rd: _Reader, doc: Mapping[str, Any], base: Path | None) -> str | None:
+    v = rd.string(doc, "noise", "", None)
+    if v is None:
+        return None
+    if not v.strip():
+        rd.fail("noise", "expected a datasheet name or a file path, got an empty string")
+    looks_path = v.endswith((".toml", ".json")) or "/" in v or os.sep in v
+    if looks_path:
+        p = Path(v).expanduser()
+        if not p.is_absolute() and base is not None:
+            p = base / p
+        return str(p)
+    from imunoise import datasheet
+
+    names = datasheet.names()
+    if v.strip().lower() not in names:
+        close = difflib.get_close_matches(v.strip().lower(), names, n=3)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        rd.fail("noise", f"{v!r} is not a bundled datasheet name{hint}")
+    return v
+
+
+def parse_scenario(doc: Mapping[str, Any], label: str = "<mapping>",
+                   base_dir: str | os.PathLike[str] | None = None) -> DriveConfig:
+    """A :class:`DriveConfig` from a parsed scenario document (see the module docstring).
+
+    Parameters
+    ----------
+    doc : mapping
+        The parsed TOML.
+    label : str
+        File name used in messages (and stored as ``DriveConfig.source``).
+    base_dir : path, optional
+        Directory against which a relative ``noise`` path is resolved.
+
+    Raises
+    ------
+    ScenarioError
+        Unknown keys, wrong types, missing required fields, non-finite or out-of-range values;
+        the message names ``label`` and the field.
+    """
+    rd = _Reader(label)
+    if not isinstance(doc, Mapping):
+        rd.fail("document", f"expected a table, got {type(doc).__name__}")
+    rd.keys(doc, _TOP, "")
+    name = rd.string(doc, "name", "", Path(label).stem if label != "<mapping>" else "drive")
+    description = rd.string(doc, "description", "", "")
+    noise = _noise(rd, doc, Path(base_dir) if base_dir is not None else None)
+
+    o = rd.table(doc, "origin", _ORIGIN)
+    if "origin" not in doc:
+        rd.fail("origin", "missing required table [origin] (lat_deg, lon_deg)")
+    lat = rd.number(o, "lat_deg", "origin")
+    if abs(lat) >= 90.0:
+        rd.fail("origin.lat_deg", f"must be within (-90, 90), got {lat!r}")
+    lon = rd.number(o, "lon_deg", "origin")
+    h = rd.number(o, "h_m", "origin", 0.0)
+    heading = rd.number(o, "heading_deg", "origin", 0.0)
+
+    veh = _vehicle(rd, doc)
+    ti = rd.table(doc, "imu", _IMU)
+    rate = rd.number(ti, "rate_hz", "imu", 200.0, positive=True)
+    try:
+        imu = ImuOptions(
+            output=str(rd.string(ti, "output", "imu", "rate", IMU_OUTPUTS)),
+            quantize=rd.boolean(ti, "quantize", "imu", True),
+            scale_factor=rd.boolean(ti, "scale_factor", "imu", True),
+            bias_instability=rd.string(ti, "bias_instability", "imu", "auto",
+                                       BIAS_INSTABILITY_MODES))  # type: ignore[arg-type]
+    except ScenarioError:
+        raise
+    except InputError as exc:  # pragma: no cover - every field is checked above
+        raise ScenarioError(f"{rd.label}: imu.{exc}") from None
+    earth_rotation = rd.boolean(ti, "earth_rotation", "imu", True)
+
+    statics = []
+    for key, default in (("static_start_s", 60.0), ("static_end_s", 10.0)):
+        v = rd.number(doc, key, "", default, nonnegative=True)
+        _whole_steps(rd, key, v, rate)
+        statics.append(v)
+    segments = _segments(rd, doc, veh, rate)
+    try:
+        scenario = Scenario(segments, veh, (lat * DEG, lon * DEG, h), heading * DEG, rate,
+                            earth_rotation, statics[0], statics[1])
+    except InputError as exc:
+        rd.fail("scenario", str(exc))
+    if scenario.duration > MAX_DURATION_S:
+        rd.fail("segment", f"the drive lasts {scenario.duration:g} s, more than the limit of "
+                           f"{MAX_DURATION_S:g} s")
+    gnss = _gnss(rd, doc, rate, scenario.duration)
+    wheels = _wheels(rd, doc, rate)
+    return DriveConfig(scenario, imu, gnss, wheels, noise, str(name), str(description), label)
+
+
+def _divides(rd: _Reader, fld: str, sub: float, rate: float) -> None:
+    ratio = rate / sub
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        rd.fail(fld, f"{sub:g} Hz must divide the IMU rate {rate:g} Hz (got a ratio of "
+                     f"{ratio:.6g})")
+
+
+def _gnss(rd: _Reader, doc: Mapping[str, Any], rate: float, duration: float) -> GnssOptions:
+    t = rd.table(doc, "gnss", _GNSS)
+    d = GnssOptions()
+    sub = rd.number(t, "rate_hz", "gnss", d.rate_hz, positive=True)
+    _divides(rd, "gnss.rate_hz", sub, rate)
+    raw = t.get("outages", [])
+    if not isinstance(raw, list):
+        rd.fail("gnss.outages", f"expected a list of [t0, t1] pairs (s), got {raw!r}")
+    outages = []
+    for i, w in enumerate(raw):
+        fld = f"gnss.outages[{i}]"
+        if not isinstance(w, list) or len(w) != 2:
+            rd.fail(fld, f"expected [t0, t1] in s, got {w!r}")
+        t0, t1 = rd.numbers({"outages": w}, "outages", "gnss", 2, (0.0, 0.0))
+        if not 0.0 <= t0 <= t1:
+            rd.fail(fld, f"expected 0 <= t0 <= t1 (s), got [{t0:g}, {t1:g}]")
+        if t0 > duration:
+            rd.fail(fld, f"starts at {t0:g} s, after the end of the drive ({duration:g} s)")
+        outages.append((t0, t1))
+    try:
+        return GnssOptions(
+            enabled=rd.boolean(t, "enabled", "gnss", True), rate_hz=sub,
+            sigma_horizontal=rd.number(t, "sigma_h_m", "gnss", d.sigma_horizontal,
+                                       nonnegative=True),
+            sigma_vertical=rd.number(t, "sigma_v_m", "gnss", d.sigma_vertical, nonnegative=True),
+            sigma_velocity=rd.number(t, "sigma_vel_mps", "gnss", d.sigma_velocity,
+                                     nonnegative=True),
+            correlation_time=rd.number(t, "correlation_time_s", "gnss", d.correlation_time,
+                                       nonnegative=True),
+            lever_arm_b=rd.numbers(t, "lever_arm_m", "gnss", 3, d.lever_arm_b),  # type: ignore
+            outages=tuple(outages), velocity=rd.boolean(t, "velocity", "gnss", True))
+    except ScenarioError:
+        raise
+    except InputError as exc:  # pragma: no cover - every field is checked above
+        raise ScenarioError(f"{rd.label}: gnss.{exc}") from None
+
+
+def _wheels(rd: _Reader, doc: Mapping[str, Any], rate: float) -> WheelOptions:
+    t = rd.table(doc, "wheels", _WHEELS)
+    d = WheelOptions()
+    sub = rd.number(t, "rate_hz", "wheels", d.rate_hz, positive=True)
+    _divides(rd, "wheels.rate_hz", sub, rate)
+    names = t.get("wheels", list(d.wheels))
+    if not isinstance(names, list) or not all(isinstance(x, str) for x in names):
+        rd.fail("wheels.wheels", f"expected a list of wheel names (FL, FR, BL, BR), got "
+                                 f"{names!r}")
+    eps = rd.numbers(t, "radius_scale_error", "wheels", 4, d.radius_scale_error)
+    for i, e in enumerate(eps):
+        if e <= -1.0:
+            rd.fail(f"wheels.radius_scale_error[{i}]", f"must be > -1, got {e!r}")
+    try:
+        return WheelOptions(
+            enabled=rd.boolean(t, "enabled", "wheels", True), rate_hz=sub,
+            sigma=rd.number(t, "sigma_mps", "wheels", d.sigma, nonnegative=True),
+            ticks_per_rev=rd.integer(t, "ticks_per_rev", "wheels", 0, 0),
+            radius_scale_error=eps,  # type: ignore[arg-type]
+            steer_sigma=rd.number(t, "steer_sigma_deg", "wheels", 0.0, nonnegative=True) * DEG,
+            steer_lsb=rd.number(t, "steer_lsb_deg", "wheels", 0.0, nonnegative=True) * DEG,
+            signed=rd.boolean(t, "signed", "wheels", True), wheels=tuple(names))
+    except ScenarioError:
+        raise
+    except InputError as exc:
+        raise ScenarioError(f"{rd.label}: wheels.{exc}") from None
+
+
+# ----------------------------------------------------------------------------- files
+
+def loads_scenario(text: str, label: str = "<string>",
+                   base_dir: str | os.PathLike[str] | None = None) -> DriveConfig:
+    """A :class:`DriveConfig` from TOML text (``label`` names it in messages)."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{label}: TOML syntax error: {exc}") from None
+    return parse_scenario(doc, label, base_dir)
+
+
+def scenario_names() -> tuple[str, ...]:
+    """Names of the bundled scenarios (file names without ``.toml``), sorted."""
+    root = resources.files(_PACKAGE)
+    return tuple(sorted(e.name[:-5] for e in root.iterdir() if e.name.endswith(".toml")))
+
+
+def load_scenario(path_or_name: str | os.PathLike[str]) -> DriveConfig:
+    """A bundled scenario by name, or a user scenario file.
+
+    Parameters
+    ----------
+    path_or_name : str or path-like
+        A name of :func:`scenario_names` (case-insensitive, ``-`` or ``_``), or a path
+        (path-like, or a string ending in ``.toml`` or holding a path separator).
+
+    Raises
+    ------
+    ScenarioError
+        Unknown name (with suggestions), an unreadable or invalid file.
+    """
+    if isinstance(path_or_name, os.PathLike) or (isinstance(path_or_name, str) and (
+            path_or_name.endswith(".toml") or "/" in path_or_name or os.sep in path_or_name)):
+        p = Path(path_or_name)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"{p}: cannot read the scenario file ({exc})") from None
+        return loads_scenario(text, str(p), p.parent)
+    if not isinstance(path_or_name, str):
+        raise ScenarioError(f"load_scenario: expected a scenario name or path, got "
+                            f"{path_or_name!r}")
+    key = path_or_name.strip().lower().replace("-", "_")
+    names = scenario_names()
+    if key not in names:
+        close = difflib.get_close_matches(key, names, n=3)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        raise ScenarioError(f"scenario {path_or_name!r}: unknown name{hint} (bundled: "
+                            f"{', '.join(names)}; or give a .toml path)")
+    entry = resources.files(_PACKAGE).joinpath(f"{key}.toml")
+    return loads_scenario(entry.read_text(encoding="utf-8"), f"{key}.toml")

@@ -1,0 +1,1 @@
+"""Example drive scenarios (TOML), installed as the package data ``imunoise.scenarios``."""
