@@ -123,7 +123,7 @@ def main() -> None:
         r = _in_process(_static_run, hours, args.rate, suffix)
         print(f"static {r['hours']:g} h x {args.rate:g} Hz x 6 ch -> {suffix}: "
               f"{r['samples']} samples in {r['seconds']:.1f} s "
-              f"({r['samples'] / r['seconds'] / 1e6:.2f} M samples/s per 6 channels), "
+              f"({r['samples'] / r['seconds'] / 1e6:.2f} M six-channel rows/s), "
               f"file {r['bytes'] / 1e6:.0f} MB, peak RSS {r['rss_peak_mb']:.0f} MB "
               f"(process before: {r['rss_before_mb']:.0f} MB)")
     r = _in_process(_drive_run)

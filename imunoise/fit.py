@@ -201,6 +201,10 @@ def _quality(model_dev: np.ndarray, dev: np.ndarray, lo: np.ndarray,
     return FitQuality(float(np.max(err)), float(np.mean(inside)), int(dev.size))
 
 
+#: Reweighting passes of :func:`fit_five_term` (it converges in a handful).
+_IRLS_ITERATIONS = 30
+
+
 def fit_five_term(res: AllanResult, channel: int = 0) -> FiveTermFit:
     """IEEE-952 five-term weighted non-negative least squares on the Allan variance.
 
@@ -218,22 +222,39 @@ def fit_five_term(res: AllanResult, channel: int = 0) -> FiveTermFit:
 
     Notes
     -----
-    Each Allan-variance point is weighted by ``1/s²`` with ``s = (hi² − lo²)/2``, the half width
-    of its confidence interval in variance (≈ σ²·sqrt(2/edf) for large EDF), so that the long,
-    uncertain taus count as little as they deserve. The columns are scaled to unit norm before
-    scipy's NNLS. Standard errors of the squared coefficients come from the inverse of the
-    weighted normal matrix restricted to the positive coefficients (a 0 coefficient gets the
-    bound from the full matrix), then by the delta method ``std(c) = std(c²)/(2c)``.
+    Each Allan-variance point is weighted by ``1/s²``: first with ``s = (hi² − lo²)/2``, the half
+    width of its confidence interval in variance, then (iteratively reweighted least squares)
+    with ``s = σ²_model(τ)·sqrt(2/edf)``, the standard deviation of a χ² estimate of the model's
+    variance — weights taken from the measured values would favour points that fall low and
+    bias every coefficient down. The long, uncertain taus count as little as they deserve. The
+    columns are scaled to unit norm before scipy's NNLS. Standard errors of the squared
+    coefficients come from the inverse of the weighted normal matrix restricted to the positive
+    coefficients (a 0 coefficient gets the bound from the full matrix), then by the delta method
+    ``std(c) = std(c²)/(2c)``.
     """
-    taus, dev, lo, hi, _ = _channel(res, channel)
+    taus, dev, lo, hi, edf = _channel(res, channel)
     avar = dev**2
-    s = np.maximum((hi**2 - lo**2) / 2.0, 1e-300)
-    a = _basis(taus) / s[:, None]
-    b = avar / s
-    scale = np.linalg.norm(a, axis=0)
-    scale[scale == 0] = 1.0
-    x_scaled, _ = optimize.nnls(a / scale, b)
-    c2 = x_scaled / scale  # squared coefficients
+    basis = _basis(taus)
+
+    def solve(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a = basis / s[:, None]
+        scale = np.linalg.norm(a, axis=0)
+        scale[scale == 0] = 1.0
+        x_scaled, _ = optimize.nnls(a / scale, avar / s)
+        return x_scaled / scale, a  # squared coefficients, weighted design
+
+    c2, a = solve(np.maximum((hi**2 - lo**2) / 2.0, 1e-300))
+    # Iteratively reweighted: the spread of an AVAR estimate is that of the TRUE variance,
+    # sqrt(2/edf)·σ²(τ) (χ² with edf degrees of freedom), not of the measured one — data-based
+    # weights give a point that happens to fall low a huge weight and bias the fit down (a
+    # single low long-τ point can zero K). Weights from the current model until it settles.
+    rel = np.sqrt(2.0 / edf)
+    floor = 1e-12 * float(np.max(avar))
+    for _ in range(_IRLS_ITERATIONS):
+        prev = c2
+        c2, a = solve(np.maximum(rel * np.maximum(basis @ c2, floor), 1e-300))
+        if np.allclose(c2, prev, rtol=1e-9, atol=0.0):
+            break
     # covariance of the squared coefficients
     ata = (a.T @ a)
     active = c2 > 0

@@ -127,8 +127,9 @@ def test_written_file_reads_back_with_no_options(tmp_path: Path, suffix: str) ->
     mem = static.simulate_static(m, 30.0, 100.0, 2)
     assert back.names == mem.names and back.kinds == mem.kinds and back.units == mem.units
     assert math.isclose(back.rate_hz, 100.0, rel_tol=1e-9)
-    # CSV keeps 12 significant digits, .npy is lossless.
-    rtol = 0.0 if suffix == ".npy" else 1e-11
+    # .npy is lossless. CSV keeps 12 significant digits: half a unit of the 12th digit is at
+    # most 5e-12 relative, plus the formatter's documented occasional one-unit slip (≤ 1e-11).
+    rtol = 0.0 if suffix == ".npy" else 1.5e-11
     np.testing.assert_allclose(back.data, mem.data, rtol=rtol, atol=0.0)
 
 
@@ -208,10 +209,10 @@ def test_round_trip_simulate_analyze_recovers_n_b_k(tmp_path: Path) -> None:
     # datasheet model's N within 5 % and B within 15 % on every one of the six channels
     # (independent draws), and K within 30 % in the median over the six channels.
     # Why K only in the median: benchmarks/simulate_bench.py runs this round trip over 8 seeds
-    # (48 channel draws): N errors ≤ 0.22 %, B ≤ 10.5 %, but K is within 30 % for only ~70 % of
-    # the draws (median 23 %): with the crossing at 300 s a 6 h record holds few independent
-    # long-τ averages, so the sampling spread of K is itself ~25-30 % — a property of 6 h of
-    # data, not of the generator (see the closing note).
+    # (48 channel draws): N errors ≤ 0.21 %, B ≤ 8 %, K within 30 % for 94 % of the draws
+    # (median 13 %; the rest are draws whose long-τ Allan points fall far from the model, or
+    # where the ramp term takes over the rate random walk). With p = 0.06 per channel, the
+    # median of six exceeds 30 % only if ≥ 3 channels do: P ≈ 20·p³ ≈ 0.4 %.
     model = _round_trip_model()
     out = tmp_path / "rec.csv"
     st = static.StaticStream(model, 6 * 3600.0, 100.0, 1)

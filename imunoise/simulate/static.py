@@ -46,6 +46,7 @@ from imunoise.constants import DEG
 from imunoise.errors import InputError
 from imunoise.nav import earth
 from imunoise.recording import Recording
+from imunoise.simulate import _csv
 from imunoise.simulate.noise import NoiseGenerator, Quantizer, round_to_lsb
 
 __all__ = [
@@ -389,14 +390,11 @@ def _csv_header(stream: StaticStream, note: Sequence[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write_csv(fh: IO[str], stream: StaticStream, note: Sequence[str]) -> None:
-    fh.write(_csv_header(stream, note))
-    digits_t = max(6, math.ceil(math.log10(max(stream.rate_hz, 1.0))) + 6)
-    row = ",".join([f"%.{digits_t}f", *([f"%.{_CSV_DIGITS}g"] * 6)])
+def _write_csv(fh: IO[bytes], stream: StaticStream, note: Sequence[str]) -> None:
+    fh.write(_csv_header(stream, note).encode("utf-8"))
+    digits = [_csv.MAX_DIGITS] + [_CSV_DIGITS] * 6  # the time column exact to 1e-15
     for t, x in stream:
-        block = np.column_stack([t, x]).tolist()
-        fh.write("\n".join([row % tuple(r) for r in block]))
-        fh.write("\n")
+        fh.write(_csv.format_block(np.column_stack([t, x]), digits))
 
 
 def _write_npy(fh: IO[bytes], stream: StaticStream) -> None:
@@ -420,7 +418,8 @@ def write_static(out: str | os.PathLike[str], stream: StaticStream,
     ----------
     out : path
         ``.csv`` / ``.txt`` (comma separated, ``#`` comment lines with ``note``, a header
-        ``time [s],gyro_x [rad/s],...,accel_z [m/s^2]``, 12 significant digits), the same
+        ``time [s],gyro_x [rad/s],...,accel_z [m/s^2]``, 12 significant digits, see
+        :mod:`imunoise.simulate._csv`), the same
         gzip-compressed (``.csv.gz``), or ``.npy`` (a structured array whose field names carry
         the units, float64, lossless).
     stream : StaticStream
@@ -441,11 +440,10 @@ def write_static(out: str | os.PathLike[str], stream: StaticStream,
             with open(tmp, "wb") as fb:
                 _write_npy(fb, stream)
         elif fmt == "csv.gz":
-            with gzip.open(tmp, "wt", encoding="utf-8", newline="\n", compresslevel=6) as fz:
+            with gzip.open(tmp, "wb", compresslevel=6) as fz:
                 _write_csv(fz, stream, note)
         else:
-            with open(tmp, "w", encoding="utf-8", newline="\n",
-                      buffering=io.DEFAULT_BUFFER_SIZE * 64) as ft:
+            with open(tmp, "wb", buffering=io.DEFAULT_BUFFER_SIZE * 64) as ft:
                 _write_csv(ft, stream, note)
         os.replace(tmp, path)
     except BaseException:
