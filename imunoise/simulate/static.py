@@ -390,7 +390,7 @@ def _csv_header(stream: StaticStream, note: Sequence[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write_csv(fh: IO[bytes], stream: StaticStream, note: Sequence[str]) -> None:
+def _write_csv(fh: IO[bytes] | gzip.GzipFile, stream: StaticStream, note: Sequence[str]) -> None:
     fh.write(_csv_header(stream, note).encode("utf-8"))
     digits = [_csv.MAX_DIGITS] + [_CSV_DIGITS] * 6  # the time column exact to 1e-15
     for t, x in stream:
