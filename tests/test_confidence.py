@@ -330,15 +330,15 @@ def test_unmodified_white_fm_model() -> None:
     assert high / low == pytest.approx(1.030, abs=2e-3)
 
 
-def test_edf_cached_and_fast() -> None:
-    import time
-
+def test_edf_is_cached() -> None:
+    # Speed is a benchmark matter (benchmarks/allan_bench.py); here: repeated calls hit the cache.
     conf._greenhall_edf_cached.cache_clear()
-    start = time.perf_counter()
-    for alpha in (2, 1, 0, -1, -2):
-        for k in range(25):
-            greenhall_edf(alpha, 2, 2**k, 10**8, overlapping=True, modified=False)
-    assert time.perf_counter() - start < 2.0
+    for _ in range(2):
+        for alpha in (2, 1, 0, -1, -2):
+            for k in range(25):
+                greenhall_edf(alpha, 2, 2**k, 10**8, overlapping=True, modified=False)
+    info = conf._greenhall_edf_cached.cache_info()
+    assert info.misses == 125 and info.hits >= 125
 
 
 # ---------------------------------------------------------------- parameter errors

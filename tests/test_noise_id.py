@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 import tracemalloc
 
 import numpy as np
@@ -312,8 +311,8 @@ def test_bad_b1_minimum() -> None:
 
 
 @pytest.mark.slow
-def test_ten_million_points_fast_and_lean() -> None:
-    """10M-point channel, 24 octave ms: measured ~0.4 s and no allocation beyond O(1)."""
+def test_ten_million_points_lean() -> None:
+    """10M-point channel, 24 octave ms: no allocation beyond O(1) (speed: benchmarks/)."""
     rng = np.random.default_rng(11)
     n = 10_000_000
     x = np.empty(n + 1)
@@ -322,11 +321,8 @@ def test_ten_million_points_fast_and_lean() -> None:
     ms = [2**k for k in range(24)]
     identify_noise(x[:2000], ms, 3)  # JIT warm-up (cached on disk after the first run)
     tracemalloc.start()
-    start = time.perf_counter()
     res = identify_noise(x, ms, 3)
-    elapsed = time.perf_counter() - start
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    assert elapsed < 3.0
     assert peak < 2 * x.nbytes
     assert np.all(res.alpha[:16] == 0)

@@ -551,22 +551,3 @@ def test_strapdown_validation() -> None:
         integrate_strapdown(np.full((10, 3), np.nan), z, 100.0, r0, np.zeros(3), C)
     with pytest.raises(InputError, match="breaks"):
         integrate_strapdown(z, z, 100.0, r0, np.zeros(3), C, breaks=[20])
-
-
-@pytest.mark.slow
-def test_one_hour_run_time() -> None:
-    rng = np.random.default_rng(7)
-    segs: list[Segment] = []
-    while sum(s.duration for s in segs) < 3600 - 70 - 25:
-        segs.append(Segment(float(rng.integers(3, 25)), float(rng.choice([0, 5, 10, 20, -3])),
-                            float(rng.uniform(-0.3, 0.3)) if rng.random() < 0.6 else 0.0))
-    segs.append(Segment(3600 - 70 - sum(s.duration for s in segs), 0.0, 0.0))
-    sc = Scenario(tuple(segs), static_start=60, static_end=10)
-    simulate_trajectory(Scenario((Segment(1.0),)))  # compile outside the timing
-    t0 = time.perf_counter()
-    tr = simulate_trajectory(sc)
-    elapsed = time.perf_counter() - t0
-    print(f"\n1 h at 200 Hz: {elapsed:.2f} s")
-    assert tr.n == 720001
-    # target ≲ 10 s on the 2-core dev machine; 60 s only catches a fall back to Python speed
-    assert elapsed < 60.0
