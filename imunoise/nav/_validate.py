@@ -1,0 +1,87 @@
+"""Input checks shared by :mod:`imunoise.nav.attitude` and :mod:`imunoise.nav.time` (private).
+
+Each check converts to a float64 (or int64) ndarray and raises
+:class:`~imunoise.errors.InputError` whose message starts with the parameter's name.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from imunoise.errors import InputError
+
+__all__ = ["ORTHO_TOL", "nonneg", "real", "rotation_matrix", "unit_quat", "vec", "whole"]
+
+Array = NDArray[np.float64]
+
+#: Largest accepted max |CᵀC − I| of a rotation matrix and | |q| − 1 | of a unit quaternion.
+ORTHO_TOL = 1e-6
+
+
+def real(name: str, x: ArrayLike) -> Array:
+    """Finite real numbers (bool, str, complex and object input refused)."""
+    a = np.asarray(x)
+    if a.dtype.kind not in "iuf":
+        raise InputError(f"{name}: expected real numbers, got {x!r}")
+    a = a.astype(np.float64)
+    if not np.isfinite(a).all():
+        raise InputError(f"{name}: must be finite, got {float(a[~np.isfinite(a)].ravel()[0])!r}")
+    return a
+
+
+def whole(name: str, x: ArrayLike, lo: int = 0, hi: int | None = None) -> NDArray[np.int64]:
+    """Whole numbers in [lo, hi] (integers, or floats with integral values)."""
+    a = np.asarray(x)
+    if a.dtype.kind == "f":
+        bad = ~np.isfinite(a) | (a != np.round(a))
+        if bad.any():
+            raise InputError(f"{name}: must be a whole number, got {float(a[bad].ravel()[0])!r}")
+    elif a.dtype.kind not in "iu":
+        raise InputError(f"{name}: expected integers, got {x!r}")
+    out = a.astype(np.int64)
+    bad = (out < lo) | (out > hi if hi is not None else False)
+    if np.any(bad):
+        rng = f"in [{lo}, {hi}]" if hi is not None else f">= {lo}"
+        raise InputError(f"{name}: must be {rng}, got {int(out[bad].ravel()[0])}")
+    return out
+
+
+def nonneg(name: str, v: object) -> float:
+    """One finite real number ≥ 0."""
+    if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating) \
+            or not np.isfinite(v) or v < 0:
+        raise InputError(f"{name}: must be a finite number >= 0, got {v!r}")
+    return float(v)
+
+
+def vec(name: str, x: ArrayLike, n: int = 3) -> Array:
+    """Finite reals with a trailing axis of length ``n``."""
+    a = real(name, x)
+    if a.ndim == 0 or a.shape[-1] != n:
+        raise InputError(f"{name}: expected a trailing axis of length {n}, got shape {a.shape}")
+    return a
+
+
+def rotation_matrix(name: str, x: ArrayLike) -> Array:
+    """(..., 3, 3) proper rotation matrices: orthonormal to :data:`ORTHO_TOL`, det > 0."""
+    a = real(name, x)
+    if a.ndim < 2 or a.shape[-2:] != (3, 3):
+        raise InputError(f"{name}: expected trailing axes (3, 3), got shape {a.shape}")
+    err = np.abs(np.swapaxes(a, -1, -2) @ a - np.eye(3)).max(axis=(-2, -1))
+    if np.any(err > ORTHO_TOL):
+        raise InputError(f"{name}: not a rotation matrix (max |CᵀC − I| = {float(err.max()):.3g} "
+                         f"> {ORTHO_TOL:g})")
+    if np.any(np.linalg.det(a) < 0.0):
+        raise InputError(f"{name}: not a rotation matrix (det < 0: a reflection)")
+    return a
+
+
+def unit_quat(name: str, x: ArrayLike) -> Array:
+    """(..., 4) quaternions with | |q| − 1 | ≤ :data:`ORTHO_TOL`, returned exactly normalised."""
+    q = vec(name, x, 4)
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    if np.any(np.abs(n - 1.0) > ORTHO_TOL):
+        raise InputError(f"{name}: must be a unit quaternion [w, x, y, z] (|q| off 1 by "
+                         f"{float(np.abs(n - 1.0).max()):.3g}); use quat_normalize first")
+    return np.asarray(q / n)
