@@ -1,0 +1,265 @@
+"""Tests of imunoise.nav.measurements: every H against central finite differences of the predicted
+measurement (the estimate perturbed by each error state according to its definition, written
+out here independently of the filter), the closed-loop reset against the definitions, the
+Ackermann angles against eq. 39, and eq. 43 against the simulator's exact wheel speeds."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from imunoise.constants import DEG, WGS84_A, WGS84_E2
+from imunoise.errors import InputError
+from imunoise.models import AxisNoise, GaussMarkov, NoiseModel
+from imunoise.nav import attitude
+from imunoise.nav import measurements as M
+from imunoise.simulate.trajectory import Scenario, Segment, Vehicle, simulate_trajectory
+
+
+def model() -> NoiseModel:
+    g = AxisNoise("gyro", white=3e-5, turn_on_bias=1e-3, scale_factor=5e-4,
+                  gauss_markov=(GaussMarkov(2e-5, 50.0),))
+    a = AxisNoise("accel", white=2e-4, turn_on_bias=1e-2, random_walk=1e-5, scale_factor=3e-4,
+                  gauss_markov=(GaussMarkov(1e-3, 30.0),))
+    return NoiseModel.isotropic(g, a, "test")
+
+
+def _radii(lat: float) -> tuple[float, float]:
+    s = math.sin(lat)
+    d = 1.0 - WGS84_E2 * s * s
+    return WGS84_A * (1.0 - WGS84_E2) / d**1.5, WGS84_A / math.sqrt(d)
+
+
+def _quat(C: np.ndarray) -> np.ndarray:
+    x, y, z, w = Rotation.from_matrix(C).as_quat()
+    return np.array([w, x, y, z])
+
+
+def perturb(s: M.NavState, lay: M.StateLayout, dx: np.ndarray) -> M.NavState:
+    """The estimate whose error w.r.t. the true state ``s`` is ``dx`` (to first order).
+
+    Definitions (module docstring of imunoise.nav.measurements): δN = (R_M+h)(L̂ − L), δE =
+    (R_N+h)cos L (λ̂ − λ), δD = −(ĥ − h); δv = v̂ − v; Ĉ = exp([δψ×]) C; accel/gyro states:
+    residual errors of the corrected output, so the estimate is true − (1 + s)δ and the
+    corrected gyro rate ω̂ = ω + δb_g + diag(ω)δs_g + Σδgm; wheel scale ε̂ = ε + δε.
+    """
+    lat, lon, h = s.lla
+    rm, rn = _radii(lat)
+    lla = np.array([lat + dx[0] / (rm + h), lon + dx[1] / ((rn + h) * math.cos(lat)), h - dx[2]])
+    C = Rotation.from_rotvec(dx[6:9]).as_matrix() @ s.C_nb
+    sens = np.array(s.sens, dtype=float)
+    w = np.array(s.omega_ib_b, dtype=float)
+    for k in range(lay.n - 9):
+        d = dx[9 + k]
+        kind, ax = int(lay.skind[k]), int(lay.sax[k])
+        if kind == 2:
+            sens[k] += d
+            continue
+        s0 = lay.sa0 if kind == 0 else lay.sg0
+        sens[k] -= (1.0 + (s.sens[s0 - 9 + ax] if s0 >= 0 else 0.0)) * d
+        if kind == 1:
+            is_scale = s0 >= 0 and s0 - 9 <= k < s0 - 6
+            w[ax] += (s.omega_ib_b[ax] if is_scale else 1.0) * d
+    return M.NavState(lla, s.v_ned + dx[3:6], _quat(C), sens, w)
+
+
+# perturbation sizes per state group: large enough for rounding (lat ulp ≈ 7e-10 m), small
+# enough that the O(ε²) terms of the central difference stay below 1e-9 relative
+_EPS = {"dr": 1e-2, "dv": 1e-4, "dp": 1e-6, "ba": 1e-6, "bg": 1e-7, "sa": 1e-6, "sg": 1e-6,
+        "ep": 1e-6}
+
+
+def fd_jacobian(f, s: M.NavState, lay: M.StateLayout,  # type: ignore[no-untyped-def]
+                scale: float = 1.0) -> np.ndarray:
+    cols = []
+    for j, name in enumerate(lay.states):
+        e = np.zeros(lay.n)
+        eps = _EPS[name[:2]] * scale
+        e[j] = eps
+        cols.append((np.atleast_1d(f(perturb(s, lay, e))) - np.atleast_1d(
+            f(perturb(s, lay, -e)))) / (2.0 * eps))
+    return np.column_stack(cols)
+
+
+def assert_jacobian(H: np.ndarray, Hfd: np.ndarray, rtol: float = 1e-6) -> None:
+    """Every entry within rtol of the largest entry of its row (the brief's 1e-6 relative)."""
+    H = np.atleast_2d(H)
+    scale = np.max(np.abs(H), axis=1, keepdims=True)
+    err = np.abs(H - Hfd) / scale
+    assert err.max() <= rtol, (err.max(), np.unravel_index(np.argmax(err), err.shape))
+
+
+def nominals(lay: M.StateLayout, count: int = 3) -> list[M.NavState]:
+    rng = np.random.default_rng(11)
+    out = []
+    for i in range(count):
+        C = Rotation.from_euler("ZYX", rng.uniform([-180, -20, -20], [180, 20, 20]),
+                                degrees=True).as_matrix()
+        out.append(M.NavState([rng.uniform(-1.2, 1.2), rng.uniform(-3, 3), rng.uniform(0, 2000)],
+                              rng.normal(0, 10, 3), _quat(C), rng.normal(0, 1e-3, lay.n - 9),
+                              rng.normal(0, 0.2, 3)))
+        del i
+    return out
+
+
+@pytest.fixture(scope="module", params=["ins15", "ins21"])
+def lay(request: pytest.FixtureRequest) -> M.StateLayout:
+    return M.state_layout(model(), request.param, 200.0, wheel_scale="per_wheel",
+                          wheels=M.WHEEL_NAMES)
+
+
+LEVER = np.array([0.3, -0.2, -1.1])
+
+
+def test_gnss_position_jacobian(lay: M.StateLayout) -> None:
+    for s in nominals(lay):
+        z0, H = M.gnss_position(s, lay, LEVER)
+        rm, rn = _radii(float(s.lla[0]))
+        D = np.diag([rm + s.lla[2], (rn + s.lla[2]) * math.cos(s.lla[0]), -1.0])
+        # geodetic coordinates resolve 7e-10 m: perturb 1000 times more (the O(ε²) relative
+        # terms of the rotation, ε²/6 ≈ 2e-7 at 1e-3 rad, stay below the tolerance); H leaves
+        # out the lever arm's curvature terms, of relative size |l|/R ≈ 2e-7 (docs)
+        Hfd = fd_jacobian(lambda x, D=D, z0=z0: D @ (M.gnss_position(x, lay, LEVER)[0] - z0),
+                          s, lay, scale=1e3)
+        assert_jacobian(H, Hfd, rtol=1e-6)
+        rm, rn = _radii(float(s.lla[0]))
+        ln = s.C_nb @ LEVER
+        np.testing.assert_allclose(z0, [s.lla[0] + ln[0] / (rm + s.lla[2]),
+                                        s.lla[1] + ln[1] / ((rn + s.lla[2]) * math.cos(s.lla[0])),
+                                        s.lla[2] - ln[2]], rtol=0, atol=1e-12)
+
+
+def test_gnss_velocity_jacobian(lay: M.StateLayout) -> None:
+    for s in nominals(lay):
+        z0, H = M.gnss_velocity(s, lay, LEVER)
+        assert_jacobian(H, fd_jacobian(lambda x: M.gnss_velocity(x, lay, LEVER)[0], s, lay))
+        w_ie = 7.292115e-5 * np.array([math.cos(s.lla[0]), 0.0, -math.sin(s.lla[0])])
+        w_eb = s.omega_ib_b - s.C_nb.T @ w_ie
+        np.testing.assert_allclose(z0, s.v_ned + s.C_nb @ np.cross(w_eb, LEVER), atol=1e-12)
+
+
+@pytest.mark.parametrize("wheel", M.WHEEL_NAMES)
+def test_wheel_speed_jacobian(lay: M.StateLayout, wheel: str) -> None:
+    arm = {"FL": [1.2, -0.8, 0.3], "FR": [1.2, 0.8, 0.3], "BL": [-1.5, -0.8, 0.3],
+           "BR": [-1.5, 0.8, 0.3]}[wheel]
+    u = M.wheel_direction(wheel, 0.3, 2.7, 1.6)
+    for s in nominals(lay):
+        z0, H = M.wheel_speed(s, lay, arm, u, wheel)
+        assert_jacobian(H, fd_jacobian(lambda x: M.wheel_speed(x, lay, arm, u, wheel)[0], s, lay))
+        w_ie = 7.292115e-5 * np.array([math.cos(s.lla[0]), 0.0, -math.sin(s.lla[0])])
+        w_eb = s.omega_ib_b - s.C_nb.T @ w_ie
+        eps = s.sens[lay.wst[M.WHEEL_NAMES.index(wheel)] - 9]
+        want = u @ (s.C_nb.T @ s.v_ned + np.cross(w_eb, arm)) / (1.0 + eps)
+        assert z0 == pytest.approx(want, rel=1e-13)
+
+
+def test_nhc_zupt_zaru_jacobians(lay: M.StateLayout) -> None:
+    arm = [-1.5, 0.0, 0.3]
+    for s in nominals(lay):
+        _, H = M.nhc(s, lay, arm)
+        assert_jacobian(H, fd_jacobian(lambda x: M.nhc(x, lay, arm)[0], s, lay))
+        _, H = M.zupt(s, lay)
+        assert_jacobian(H, fd_jacobian(lambda x: M.zupt(x, lay)[0], s, lay))
+        _, H = M.zaru(s, lay)
+        assert_jacobian(H, fd_jacobian(lambda x: M.zaru(x, lay)[0], s, lay))
+
+
+def test_inject_moves_the_nominal_by_the_definitions(lay: M.StateLayout) -> None:
+    """Feedback: the injected nominal is the 'true' state of an estimate with error dx."""
+    rng = np.random.default_rng(5)
+    for s in nominals(lay):
+        dx = rng.normal(0.0, 1.0, lay.n) * np.r_[[2.0] * 3, [0.1] * 3, [1e-2] * 3,
+                                                [1e-3] * (lay.n - 9)]
+        t = M.inject(s, lay, dx)
+        rm, rn = _radii(float(s.lla[0]))
+        h = float(s.lla[2])
+        # lat/lon hold positions to ulp(1 rad)·R ≈ 1.4e-9 m: atol 1e-8 m
+        np.testing.assert_allclose((s.lla[0] - t.lla[0]) * (rm + h), dx[0], atol=1e-8)
+        np.testing.assert_allclose((s.lla[1] - t.lla[1]) * (rn + h) * math.cos(s.lla[0]), dx[1],
+                                   atol=1e-8)
+        assert -(s.lla[2] - t.lla[2]) == pytest.approx(dx[2], rel=1e-12)
+        np.testing.assert_allclose(s.v_ned - t.v_ned, dx[3:6], rtol=1e-12)
+        # Ĉ C_newᵀ is exactly exp([δψ×])
+        np.testing.assert_allclose(attitude.dcm_to_rotvec(s.C_nb @ t.C_nb.T), dx[6:9],
+                                   rtol=1e-9, atol=1e-15)
+        for k in range(lay.n - 9):
+            kind, ax = int(lay.skind[k]), int(lay.sax[k])
+            if kind == 2:
+                assert s.sens[k] - t.sens[k] == pytest.approx(dx[9 + k], rel=1e-12)
+                continue
+            s0 = lay.sa0 if kind == 0 else lay.sg0
+            f = 1.0 + (s.sens[s0 - 9 + ax] if s0 >= 0 else 0.0)
+            assert (t.sens[k] - s.sens[k]) / f == pytest.approx(dx[9 + k], rel=1e-12)
+
+
+def test_inject_then_perturb_is_identity_to_second_order(lay: M.StateLayout) -> None:
+    s = nominals(lay, 1)[0]
+    dx = np.r_[[1.0] * 3, [0.01] * 3, [1e-4] * 3, [1e-6] * (lay.n - 9)]
+    back = perturb(M.inject(s, lay, dx), lay, dx)
+    np.testing.assert_allclose(back.lla[:2], s.lla[:2], rtol=0, atol=1e-13)  # (1e-6)² rad
+    np.testing.assert_allclose(back.v_ned, s.v_ned, atol=1e-12)
+    np.testing.assert_allclose(back.C_nb, s.C_nb, atol=1e-8)  # second order in δψ = 1e-4
+
+
+def test_ackermann_matches_eq39_and_is_continuous() -> None:
+    d_fb, d_lr = 2.7, 1.6
+    th = np.linspace(-40, 40, 81) * DEG
+    th_l, th_r = M.ackermann_angles(th, d_fb, d_lr)
+    k = d_lr / (2 * d_fb)
+    np.testing.assert_allclose(np.tan(th_l), np.sin(th) / (np.cos(th) - k * np.sin(th)),
+                               rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(np.tan(th_r), np.sin(th) / (np.cos(th) + k * np.sin(th)),
+                               rtol=1e-12, atol=1e-15)
+    # geometric meaning: every wheel's normal passes through the same turning centre
+    r_b = d_fb / np.tan(th[th != 0])
+    np.testing.assert_allclose(d_fb / np.tan(th_l[th != 0]), r_b - d_lr / 2, rtol=1e-10)
+    np.testing.assert_allclose(d_fb / np.tan(th_r[th != 0]), r_b + d_lr / 2, rtol=1e-10)
+    # eq. 189 series (3rd order) close to the exact angle for small θ_S
+    small = np.abs(th) <= 5 * DEG
+    series = th + k * th**2 + k**2 * th**3
+    assert np.max(np.abs(series[small] - th_l[small])) < 1e-5
+
+
+def test_eq43_reproduces_the_simulated_wheel_speeds() -> None:
+    """Without suspension motion (zero roll/pitch gradients) body and road frames coincide and
+    eq. 43 at the IMU point must give the simulator's wheel-centre speeds to rounding."""
+    veh = Vehicle(roll_gradient=0.0, pitch_gradient=0.0)
+    sc = Scenario((Segment(8.0, 10.0, 0.0), Segment(6.0, 8.0, 20 * DEG),
+                   Segment(6.0, 6.0, -25 * DEG)), vehicle=veh, static_start=1.0,
+                  static_end=1.0, heading=0.3)
+    tr = simulate_trajectory(sc)
+    lay = M.state_layout(model(), "ins15", 200.0)
+    F = np.diag([1.0, -1.0, -1.0])  # FLU → FRD
+    arm_f = -np.array(veh.lever_arm_b)  # F from the IMU (level body), FLU
+    arms = {w: arm_f + np.array(d) for w, d in (("FL", [0, 0.8, 0]), ("FR", [0, -0.8, 0]),
+                                                 ("BL", [-2.7, 0.8, 0]), ("BR", [-2.7, -0.8, 0]))}
+    for k in range(100, tr.n, 400):
+        C = attitude.enu_flu_to_ned_frd(tr.C_nb[k])
+        v_ned = attitude.C_NED_ENU @ tr.v_enu_local[k]
+        s = M.NavState(tr.lla[k], v_ned, _quat(C), np.zeros(lay.n - 9), F @ tr.omega_ib_b[k])
+        for j, w in enumerate(M.WHEEL_NAMES):
+            u = M.wheel_direction(w, float(tr.steer[k]), veh.wheelbase, veh.track)
+            z, _ = M.wheel_speed(s, lay, F @ arms[w], u)
+            # rounding: truth from RK4 states and ECEF conversions (~1e-9 m/s)
+            assert z == pytest.approx(tr.wheel_speed[k, j], abs=1e-7), (k, w)
+
+
+def test_bad_inputs_name_the_field() -> None:
+    lay = M.state_layout(model(), "ins15", 200.0)
+    s = nominals(lay, 1)[0]
+    with pytest.raises(InputError, match=r"NavState\.q_nb"):
+        M.NavState(s.lla, s.v_ned, [1.0, 1.0, 0.0, 0.0], s.sens)
+    with pytest.raises(InputError, match=r"state\.sens"):
+        M.gnss_position(dataclasses.replace(s, sens=np.zeros(3)), lay, LEVER)
+    with pytest.raises(InputError, match="lever_arm_b"):
+        M.gnss_position(s, lay, [1.0, 2.0])
+    with pytest.raises(InputError, match="wheel_scale"):
+        M.state_layout(model(), "ins15", wheel_scale="both")
+    with pytest.raises(InputError, match="wheel"):
+        M.wheel_direction("XX", 0.0, 2.7, 1.6)
+    with pytest.raises(InputError, match="dx"):
+        M.inject(s, lay, np.zeros(3))
