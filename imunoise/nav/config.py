@@ -1,0 +1,443 @@
+"""Navigation configuration files (TOML) → :class:`~imunoise.nav.ekf.NavConfig` + InitialState.
+
+:func:`load_config` reads a nav TOML file, :func:`parse_config` an already parsed document;
+:func:`config_from_drive_json` / :func:`config_from_drive` build the vehicle geometry (lever
+arms, wheelbase, track, body frame, Earth rotation, wheel-speed noise) of a drive written by
+``imunoise simulate drive`` so that a simulated drive runs with the right lever arms; a nav
+TOML can then override any field (``load_config(path, base=config_from_drive_json(...))``).
+
+Schema
+------
+Every key is optional (the :class:`~imunoise.nav.ekf.NavConfig` default applies). Units are
+part of the key names, as in the scenario files (``_m``, ``_mps``, ``_deg``, ``_s``, ``_hz``);
+lever arms are in the INPUT body frame (``body_frame``; the simulator's is ``"flu"``: x
+forward, y left, z up) and are measured from the IMU point. Numbers are TOML integers or
+floats (booleans, strings, NaN and inf are refused where a number is expected); unknown keys,
+wrong types and out-of-range values are errors naming the file and the field::
+
+    layout = "ins15"                     # "ins15" | "ins21" (+ scale-factor states)
+    cov_every = 4                        # IMU epochs per covariance step (default ≈ 0.02 s)
+    out_every = 20                       # IMU epochs per output epoch (default 10 Hz)
+    gating_alpha = 1e-4                  # false-rejection probability of the χ² gate, (0, 1)
+    body_frame = "flu"                   # "flu" | "frd": frame of the IMU axes and lever arms
+    earth_rotation = true
+    ramp = "error"                       # "error" | "ignore": noise-model ramp terms
+
+    gnss_lever_arm_m = [0.2, 0.0, 1.05]  # antenna from the IMU
+    use_gnss_velocity = true
+
+    wheel_config = "rear"                # "none" | "rear" | "four" | "four_steer"
+    wheelbase_m = 2.7                    # d_FB
+    track_m = 1.6                        # d_LR
+    wheel_lever_arms_m = [[1.2, 0.8, -0.3], [1.2, -0.8, -0.3],
+                          [-1.5, 0.8, -0.3], [-1.5, -0.8, -0.3]]   # FL FR BL BR from the IMU
+    # ... or the table form  wheel_lever_arms_m = { FL = [...], FR = [...], BL = [...], BR = [...] }
+    # ... or, instead, the IMU position relative to the front-axle centre F (the simulator's
+    # vehicle.lever_arm_m) with wheelbase_m and track_m: see "Geometry" below
+    imu_from_front_axle_m = [-1.2, 0.0, 0.3]
+    wheel_sigma_mps = 0.1                # 1σ of one wheel-speed sample
+    estimate_wheel_scale = true          # true | false | "none" | "per_wheel" | "common"
+    wheel_scale_sigma = 0.01             # initial 1σ of the tyre-radius scale errors
+    wheel_scale_rw_per_sqrt_s = 0.0      # their random walk, 1/√s
+
+    nhc = true                           # non-holonomic constraint when moving
+    nhc_sigma_mps = [0.05, 0.1]          # lateral, vertical
+    nhc_lever_arm_m = [-1.5, 0.0, -0.3]  # constrained point (default: rear-axle centre)
+    nhc_rate_hz = 10
+
+    zupt = true                          # ZUPT + ZARU when static
+    zupt_rate_hz = 10
+    zupt_sigma_mps = 0.02
+    zaru_sigma_deg_per_s = 0.0
+    static_speed_threshold_mps = 0.05
+    static_window_s = 1.0
+    static_alpha = 1e-3
+
+    align_s = 20                         # static alignment window
+    gyrocompass_max_error_deg = 5        # gyro-compass only when its heading σ is below this
+    heading_speed_min_mps = 3            # GNSS course sets the heading from this speed
+
+    [initial]                            # optional given initial state (skips the alignment)
+    time_s = 0.0                         # required in [initial]
+    lat_deg = 45.0                       # required
+    lon_deg = 7.6                        # required
+    h_m = 290.0                          # required
+    v_ned_mps = [0.0, 0.0, 0.0]          # default 0
+    rpy_deg = [0.0, 0.0, 90.0]           # required: roll, pitch, yaw of the FRD body w.r.t.
+                                         # NED (C_nb = Rz Ry Rx, yaw clockwise from North)
+    sigma_pos_m = [1.0, 1.0, 2.0]        # 1σ N, E, D (default 1, 1, 1)
+    sigma_vel_mps = [0.1, 0.1, 0.1]      # default 0.1 each
+    sigma_att_deg = [1.0, 1.0, 5.0]      # 1σ of δψ N, E, D (default 1, 1, 5)
+
+Geometry (the simulator's vehicle, seed digest §6-§7)
+-----------------------------------------------------
+The simulator puts the wheel centres, relative to the front-axle centre F and in the road
+frame (x forward, y left, z up), at FL ``[0, +d_LR/2, 0]``, FR ``[0, −d_LR/2, 0]``, BL
+``[−d_FB, +d_LR/2, 0]``, BR ``[−d_FB, −d_LR/2, 0]``, and the IMU at ``r_FP`` =
+``imu_from_front_axle_m`` (body axes). The wheel lever arms from the IMU are then
+``r_PW = r_FW − r_FP`` (exact with the body level; the body's suspension roll/pitch of a few
+tenths of a degree moves them by millimetres, which the wheel-speed σ absorbs). With
+``body_frame = "frd"`` the same construction is done in FRD (y right, z down): FL
+``[0, −d_LR/2, 0]`` etc. Explicit ``wheel_lever_arms_m`` win over ``imu_from_front_axle_m``
+(giving both is an error).
+
+Merging with a base configuration: the base's fields (e.g. from ``drive.json``) are kept unless
+the file sets them; ``imu_from_front_axle_m`` with ``wheelbase_m``/``track_m`` from the file or
+the base recomputes the wheel lever arms; a ``body_frame`` other than the base's is an error
+(the base's lever arms are in its frame).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import json
+import math
+import os
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+
+from imunoise.constants import DEG
+from imunoise.errors import InputError
+from imunoise.nav.ekf import BODY_FRAMES, WHEEL_CONFIGS, InitialState, NavConfig
+
+__all__ = ["ConfigError", "config_from_drive", "config_from_drive_json", "load_config",
+           "loads_config", "parse_config", "wheel_lever_arms"]
+
+WHEELS = ("FL", "FR", "BL", "BR")
+
+
+class ConfigError(InputError):
+    """A nav configuration file is invalid; the message names the file and the field."""
+
+
+# key → (NavConfig field, type, factor or None, constraint)
+#   types: "int", "num", "bool", "str", "vec3", "vec2", "scale"
+_KEYS: dict[str, tuple[str, str, float, str]] = {
+    "layout": ("layout", "str", 1.0, "ins15|ins21"),
+    "cov_every": ("cov_every", "int", 1.0, ">=1"),
+    "out_every": ("out_every", "int", 1.0, ">=1"),
+    "gating_alpha": ("gating_alpha", "num", 1.0, "(0,1)"),
+    "body_frame": ("body_frame", "str", 1.0, "|".join(BODY_FRAMES)),
+    "earth_rotation": ("earth_rotation", "bool", 1.0, ""),
+    "ramp": ("ramp", "str", 1.0, "error|ignore"),
+    "gnss_lever_arm_m": ("gnss_lever_arm_b", "vec3", 1.0, ""),
+    "use_gnss_velocity": ("use_gnss_velocity", "bool", 1.0, ""),
+    "wheel_config": ("wheel_config", "str", 1.0, "|".join(WHEEL_CONFIGS)),
+    "wheelbase_m": ("wheelbase", "num", 1.0, ">0"),
+    "track_m": ("track", "num", 1.0, ">0"),
+    "wheel_sigma_mps": ("wheel_sigma", "num", 1.0, ">0"),
+    "estimate_wheel_scale": ("estimate_wheel_scale", "scale", 1.0, ""),
+    "wheel_scale_sigma": ("wheel_scale_sigma", "num", 1.0, ">0"),
+    "wheel_scale_rw_per_sqrt_s": ("wheel_scale_rw", "num", 1.0, ">=0"),
+    "nhc": ("nhc", "bool", 1.0, ""),
+    "nhc_sigma_mps": ("nhc_sigma", "vec2", 1.0, ">0"),
+    "nhc_lever_arm_m": ("nhc_lever_arm_b", "vec3", 1.0, ""),
+    "nhc_rate_hz": ("nhc_rate_hz", "num", 1.0, ">0"),
+    "zupt": ("zupt", "bool", 1.0, ""),
+    "zupt_rate_hz": ("zupt_rate_hz", "num", 1.0, ">0"),
+    "zupt_sigma_mps": ("zupt_sigma", "num", 1.0, ">0"),
+    "zaru_sigma_deg_per_s": ("zaru_sigma", "num", DEG, ">=0"),
+    "static_speed_threshold_mps": ("static_speed_threshold", "num", 1.0, ">=0"),
+    "static_window_s": ("static_window_s", "num", 1.0, ">0"),
+    "static_alpha": ("static_alpha", "num", 1.0, "(0,1)"),
+    "align_s": ("align_s", "num", 1.0, ">=0"),
+    "gyrocompass_max_error_deg": ("gyrocompass_max_error", "num", DEG, ">0"),
+    "heading_speed_min_mps": ("heading_speed_min", "num", 1.0, ">0"),
+}
+_GEOMETRY = ("wheel_lever_arms_m", "imu_from_front_axle_m")
+_TOP = (*_KEYS, *_GEOMETRY, "initial")
+_INITIAL = ("time_s", "lat_deg", "lon_deg", "h_m", "v_ned_mps", "rpy_deg", "sigma_pos_m",
+            "sigma_vel_mps", "sigma_att_deg")
+_INITIAL_REQUIRED = ("time_s", "lat_deg", "lon_deg", "h_m", "rpy_deg")
+
+
+class _Reader:
+    def __init__(self, label: str) -> None:
+        self.label = label
+
+    def fail(self, fld: str, msg: str) -> NoReturn:
+        raise ConfigError(f"{self.label}: {fld}: {msg}")
+
+    def keys(self, t: Mapping[str, Any], allowed: tuple[str, ...], prefix: str) -> None:
+        for k in t:
+            if k not in allowed:
+                close = difflib.get_close_matches(k, allowed, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                self.fail(prefix + k, f"unknown key{hint}; expected one of "
+                                      f"{', '.join(allowed)}")
+
+    def number(self, fld: str, v: Any, constraint: str = "") -> float:
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            self.fail(fld, f"expected a number, got {v!r}")
+        x = float(v)
+        if not math.isfinite(x):
+            self.fail(fld, f"must be a finite number, got {v!r}")
+        ok = {"": True, ">0": x > 0.0, ">=0": x >= 0.0, "(0,1)": 0.0 < x < 1.0}[constraint]
+        if not ok:
+            self.fail(fld, f"must be {constraint.replace('(0,1)', 'in (0, 1)')}, got {v!r}")
+        return x
+
+    def vector(self, fld: str, v: Any, n: int, constraint: str = "") -> tuple[float, ...]:
+        if not isinstance(v, list) or len(v) != n:
+            self.fail(fld, f"expected a list of {n} numbers, got {v!r}")
+        return tuple(self.number(f"{fld}[{i}]", x, constraint) for i, x in enumerate(v))
+
+    def value(self, key: str, v: Any, kind: str, factor: float, constraint: str) -> Any:
+        if kind == "int":
+            if isinstance(v, bool) or not isinstance(v, int):
+                self.fail(key, f"expected an integer, got {v!r}")
+            if v < 1:
+                self.fail(key, f"must be >= 1, got {v!r}")
+            return int(v)
+        if kind == "num":
+            return self.number(key, v, constraint) * factor
+        if kind == "bool":
+            if not isinstance(v, bool):
+                self.fail(key, f"expected true or false, got {v!r}")
+            return v
+        if kind == "str":
+            choices = tuple(constraint.split("|"))
+            if not isinstance(v, str) or v not in choices:
+                self.fail(key, f"expected one of {', '.join(map(repr, choices))}, got {v!r}")
+            return v
+        if kind == "scale":
+            modes = ("none", "per_wheel", "common")
+            if isinstance(v, bool) or (isinstance(v, str) and v in modes):
+                return v
+            self.fail(key, f"expected true, false or one of {', '.join(map(repr, modes))}, "
+                           f"got {v!r}")
+        n = 3 if kind == "vec3" else 2
+        return tuple(x * factor for x in self.vector(key, v, n, constraint))
+
+
+def wheel_lever_arms(imu_from_front_axle: Any, wheelbase: float, track: float,
+                     body_frame: str = "flu") -> np.ndarray:
+    """Wheel centres FL, FR, BL, BR relative to the IMU, (4, 3) m, in ``body_frame``.
+
+    ``r_PW = r_FW − r_FP`` with the simulator's wheel centres relative to the front-axle
+    centre F (module docstring, "Geometry") and ``r_FP = imu_from_front_axle`` (3,) m, the IMU
+    position relative to F in the same body frame. ``wheelbase`` d_FB and ``track`` d_LR in m.
+    """
+    r_fp = np.asarray(imu_from_front_axle, dtype=np.float64)
+    if r_fp.shape != (3,) or not np.all(np.isfinite(r_fp)):
+        raise InputError(f"imu_from_front_axle: expected 3 finite numbers (m), got "
+                         f"{imu_from_front_axle!r}")
+    for name, v in (("wheelbase", wheelbase), ("track", track)):
+        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+            raise InputError(f"{name}: must be a finite number > 0 m, got {v!r}")
+    if body_frame not in BODY_FRAMES:
+        raise InputError(f"body_frame: expected one of {BODY_FRAMES}, got {body_frame!r}")
+    left = 0.5 * track if body_frame == "flu" else -0.5 * track   # +y is left in FLU
+    r_fw = np.array([[0.0, left, 0.0], [0.0, -left, 0.0],
+                     [-wheelbase, left, 0.0], [-wheelbase, -left, 0.0]])
+    out: np.ndarray = r_fw - r_fp
+    return out
+
+
+def _arms_table(rd: _Reader, v: Any) -> tuple[tuple[float, ...], ...]:
+    key = "wheel_lever_arms_m"
+    if isinstance(v, Mapping):
+        upper = {str(k).upper(): k for k in v}
+        unknown = [k for k in upper if k not in WHEELS]
+        if unknown:
+            rd.fail(f"{key}.{upper[unknown[0]]}", "unknown wheel; expected FL, FR, BL, BR")
+        missing = [w for w in WHEELS if w not in upper]
+        if missing:
+            rd.fail(key, f"missing wheel(s) {', '.join(missing)} (give all four: FL, FR, BL, "
+                         "BR)")
+        return tuple(rd.vector(f"{key}.{upper[w]}", v[upper[w]], 3) for w in WHEELS)
+    if not isinstance(v, list) or len(v) != 4:
+        rd.fail(key, f"expected 4 lists of 3 numbers (FL, FR, BL, BR) or a table "
+                     f"{{FL = [...], ...}}, got {v!r}")
+    return tuple(rd.vector(f"{key}[{i}]", row, 3) for i, row in enumerate(v))
+
+
+def _initial(rd: _Reader, t: Any) -> InitialState:
+    if not isinstance(t, Mapping):
+        rd.fail("initial", f"expected a table [initial], got {t!r}")
+    rd.keys(t, _INITIAL, "initial.")
+    for k in _INITIAL_REQUIRED:
+        if k not in t:
+            rd.fail(f"initial.{k}", "missing required key")
+    lat = rd.number("initial.lat_deg", t["lat_deg"])
+    if abs(lat) >= 90.0:
+        rd.fail("initial.lat_deg", f"must be within (-90, 90), got {lat!r}")
+    lla = (lat * DEG, rd.number("initial.lon_deg", t["lon_deg"]) * DEG,
+           rd.number("initial.h_m", t["h_m"]))
+    v = rd.vector("initial.v_ned_mps", t.get("v_ned_mps", [0.0, 0.0, 0.0]), 3)
+    rpy = tuple(x * DEG for x in rd.vector("initial.rpy_deg", t["rpy_deg"], 3))
+    sp = rd.vector("initial.sigma_pos_m", t.get("sigma_pos_m", [1.0, 1.0, 1.0]), 3, ">=0")
+    sv = rd.vector("initial.sigma_vel_mps", t.get("sigma_vel_mps", [0.1, 0.1, 0.1]), 3, ">=0")
+    sa = rd.vector("initial.sigma_att_deg", t.get("sigma_att_deg", [1.0, 1.0, 5.0]), 3, ">=0")
+    try:
+        return InitialState(time=rd.number("initial.time_s", t["time_s"]), lla=lla, v_ned=v,
+                            rpy_ned_frd=rpy,
+                            sigma_nav=np.array([*sp, *sv, *(x * DEG for x in sa)]))
+    except InputError as exc:  # pragma: no cover - every field is checked above
+        rd.fail("initial", str(exc))
+
+
+def parse_config(doc: Mapping[str, Any], label: str = "<mapping>",
+                 base: NavConfig | None = None) -> tuple[NavConfig, InitialState | None]:
+    """A :class:`NavConfig` (and the optional :class:`InitialState`) from a parsed document.
+
+    Parameters
+    ----------
+    doc : mapping
+        The parsed TOML (see the module docstring).
+    label : str
+        File name used in messages.
+    base : NavConfig, optional
+        Fields the document does not set are taken from here (default: NavConfig defaults).
+
+    Raises
+    ------
+    ConfigError
+        Unknown keys, wrong types, NaN/inf, out-of-range values, inconsistent geometry; the
+        message names ``label`` and the field.
+    """
+    rd = _Reader(label)
+    if not isinstance(doc, Mapping):
+        rd.fail("document", f"expected a table, got {type(doc).__name__}")
+    rd.keys(doc, _TOP, "")
+    kw: dict[str, Any] = {}
+    for key, (fld, kind, factor, constraint) in _KEYS.items():
+        if key in doc:
+            kw[fld] = rd.value(key, doc[key], kind, factor, constraint)
+    frame = kw.get("body_frame", base.body_frame if base is not None else "flu")
+    if base is not None and frame != base.body_frame:
+        rd.fail("body_frame", f"{frame!r} differs from the base configuration's "
+                              f"{base.body_frame!r} (its lever arms are in that frame)")
+    if "wheel_lever_arms_m" in doc and "imu_from_front_axle_m" in doc:
+        rd.fail("imu_from_front_axle_m", "give either wheel_lever_arms_m or "
+                                         "imu_from_front_axle_m (with wheelbase_m, track_m), "
+                                         "not both")
+    if "wheel_lever_arms_m" in doc:
+        kw["wheel_lever_arms_b"] = _arms_table(rd, doc["wheel_lever_arms_m"])
+    if "imu_from_front_axle_m" in doc:
+        r_fp = rd.vector("imu_from_front_axle_m", doc["imu_from_front_axle_m"], 3)
+        wb = kw.get("wheelbase", base.wheelbase if base is not None else None)
+        tr = kw.get("track", base.track if base is not None else None)
+        if wb is None or tr is None:
+            rd.fail("imu_from_front_axle_m", f"needs {'wheelbase_m' if wb is None else 'track_m'}"
+                                             " (in this file or the base configuration)")
+        kw["wheel_lever_arms_b"] = tuple(map(tuple, wheel_lever_arms(r_fp, float(wb),
+                                                                      float(tr), frame)))
+    initial = _initial(rd, doc["initial"]) if "initial" in doc else None
+    try:
+        cfg = dataclasses.replace(base, **kw) if base is not None else NavConfig(**kw)
+    except InputError as exc:
+        msg = str(exc)
+        keys = {fld: key for key, (fld, *_rest) in _KEYS.items()}
+        keys["wheel_lever_arms_b"] = "wheel_lever_arms_m"
+        for fld, key in keys.items():
+            if msg.startswith(f"NavConfig.{fld}: "):
+                rd.fail(key, msg[len(f"NavConfig.{fld}: "):])
+        rd.fail("configuration", msg)
+    return cfg, initial
+
+
+def loads_config(text: str, label: str = "<string>",
+                 base: NavConfig | None = None) -> tuple[NavConfig, InitialState | None]:
+    """:func:`parse_config` of TOML text (``label`` names it in messages)."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{label}: TOML syntax error: {exc}") from None
+    return parse_config(doc, label, base)
+
+
+def load_config(path: str | os.PathLike[str],
+                base: NavConfig | None = None) -> tuple[NavConfig, InitialState | None]:
+    """:func:`parse_config` of a nav TOML file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{p}: cannot read the nav configuration ({exc})") from None
+    return loads_config(text, str(p), base)
+
+
+# ----------------------------------------------------------------------------- drives
+
+def _wheel_sigma(wheels: Mapping[str, Any], radius: float) -> float:
+    """1σ of one simulated wheel-speed sample, m/s.
+
+    White noise σ_w, plus tick quantization: a speed is ``Δticks · 2πR/N / Δt`` with the
+    counter's fractional residuals at both ends of the interval, so its error is (ρ_{j−1} −
+    ρ_j) times the resolution 2πR/(N Δt), variance res²·2/12 for independent uniform ρ; plus
+    a 0.02 m/s floor for what the filter does not model (the body's suspension motion seen
+    through the body-fixed lever arms, deviation 4 of :mod:`imunoise.simulate.trajectory`).
+    """
+    sigma = float(wheels.get("sigma", 0.0))
+    n = int(wheels.get("ticks_per_rev", 0))
+    rate = float(wheels.get("rate_hz", 10.0))
+    var = sigma ** 2 + 0.02 ** 2
+    if n > 0:
+        res = 2.0 * math.pi * radius / n * rate
+        var += res ** 2 / 6.0
+    return math.sqrt(var)
+
+
+def config_from_drive(drive: Any, **overrides: Any) -> NavConfig:
+    """NavConfig geometry for a simulated drive (an in-memory Drive or its ``drive.json`` doc).
+
+    Sets ``body_frame="flu"``, ``gnss_lever_arm_b`` (antenna from the IMU), ``use_gnss_velocity``
+    (when the drive has velocity fixes), ``wheelbase``, ``track``, ``wheel_lever_arms_b`` (the
+    level-body wheel centres from the IMU), ``wheel_config`` (``"rear"`` when the rear pair is
+    written, else ``"four_steer"`` with all four, else ``"none"``), ``wheel_sigma``
+    (:func:`_wheel_sigma`), ``estimate_wheel_scale="per_wheel"``, and ``earth_rotation`` as
+    simulated. ``overrides`` are further NavConfig fields.
+    """
+    doc = drive.to_dict() if hasattr(drive, "to_dict") and not isinstance(drive, Mapping) \
+        else drive
+    label = "drive.json"
+    try:
+        geo = doc["geometry"]
+        scen = doc["config"]["scenario"]
+        arms = geo["wheel_centres_from_imu_b_m_level"]
+        kw: dict[str, Any] = {
+            "body_frame": "flu",
+            "gnss_lever_arm_b": tuple(float(x) for x in geo["gnss_antenna_from_imu_b_m"]),
+            "wheelbase": float(geo["wheelbase_m"]), "track": float(geo["track_m"]),
+            "wheel_lever_arms_b": tuple(tuple(float(x) for x in arms[w]) for w in WHEELS),
+            "earth_rotation": bool(scen["earth_rotation"]),
+        }
+        gnss = doc.get("gnss")
+        kw["use_gnss_velocity"] = bool(gnss is not None and gnss.get("velocity", False))
+        wheels = doc.get("wheels")
+        if wheels is not None:
+            names = tuple(wheels.get("wheels", ()))
+            kw["wheel_config"] = ("rear" if "BL" in names and "BR" in names
+                                  else "four_steer" if len(names) == 4 else "none")
+            kw["wheel_sigma"] = _wheel_sigma(wheels, float(geo["wheel_radius_m"]))
+            kw["estimate_wheel_scale"] = "per_wheel"
+        else:
+            kw["wheel_config"] = "none"
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ConfigError(f"{label}: not an imunoise drive document (missing or bad "
+                          f"{exc})") from None
+    kw.update(overrides)
+    return NavConfig(**kw)
+
+
+def config_from_drive_json(path: str | os.PathLike[str], **overrides: Any) -> NavConfig:
+    """:func:`config_from_drive` of a ``drive.json`` file written by ``imunoise simulate drive``."""
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{p}: cannot read the drive metadata ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"{p}: not a JSON document (line {exc.lineno}: {exc.msg})") from None
+    if not isinstance(doc, Mapping) or doc.get("format") != "imunoise-drive":
+        raise ConfigError(f"{p}: not an imunoise drive document (format != 'imunoise-drive')")
+    try:
+        return config_from_drive(doc, **overrides)
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace("drive.json:", f"{p}:", 1)) from None

@@ -1,0 +1,187 @@
+"""Filter output against the truth: errors, NEES, and their summary statistics (pure).
+
+:func:`compare` evaluates a :class:`~imunoise.nav.ekf.NavResult` against a
+:class:`~imunoise.nav.io.TruthTable` at the result's epochs; :func:`summarize` reduces the
+errors to the numbers ``imunoise navigate --truth`` prints; :func:`nees_band` is the two-sided
+χ² band of an average NEES.
+
+Errors are estimate − truth: position in NED metres (exact, through ECEF,
+:func:`imunoise.nav.earth.lla_to_ned` at the true position), NED velocity, roll/pitch/yaw
+differences (NED/FRD, wrapped to (−π, π]) and the attitude error rotation vector δψ of
+``Ĉ Cᵀ`` (the filter's φ-angle error, whose covariance is ``NavResult.P_att``). NEES are
+:func:`imunoise.nav.ekf.nees` (χ²₃ for a consistent filter). Epochs before the heading is
+initialised (``NavResult.heading_valid`` False: the heading row of P is held at zero and the
+NED velocity is not yet meaningful) are flagged invalid and left out of the statistics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.stats import chi2
+
+from imunoise.errors import InputError
+from imunoise.nav import attitude, earth
+
+__all__ = ["ErrorSummary", "TrajectoryErrors", "compare", "nees_band", "summarize"]
+
+
+def nees_band(dof: int = 3, runs: int = 1, level: float = 0.95) -> tuple[float, float]:
+    """Two-sided ``level`` band of the average of ``runs`` independent χ²_dof NEES values.
+
+    ``runs`` · mean ~ χ²_{dof·runs}, so the band is ``χ²_{dof·runs}((1 ∓ level)/2) / runs``
+    (Bar-Shalom, Li & Kirubarajan 2001, §5.4.2).
+    """
+    if not (isinstance(dof, int) and dof >= 1 and isinstance(runs, int) and runs >= 1):
+        raise InputError(f"dof, runs: expected integers >= 1, got {dof!r}, {runs!r}")
+    if not 0.0 < level < 1.0:
+        raise InputError(f"level: must be in (0, 1), got {level!r}")
+    a = 0.5 * (1.0 - level)
+    lo, hi = chi2.ppf([a, 1.0 - a], dof * runs) / runs
+    return float(lo), float(hi)
+
+
+def _ro(*arrays: np.ndarray) -> None:
+    for a in arrays:
+        a.flags.writeable = False
+
+
+@dataclass(frozen=True)
+class TrajectoryErrors:
+    """Errors of a filter run at its N output epochs (estimate − truth; read-only arrays).
+
+    Attributes
+    ----------
+    time : (N,) s
+    err_ned : (N, 3) m
+        Position error N, E, D.
+    err_v_ned : (N, 3) m/s
+    err_rpy : (N, 3) rad
+        Roll, pitch, yaw differences (NED/FRD), wrapped.
+    err_psi : (N, 3) rad
+        Attitude error rotation vector δψ (NED axes: tilt about N, tilt about E, heading).
+    nees_pos, nees_vel, nees_att : (N,)
+        NEES of the three 3-D blocks (NaN where the block is not positive definite).
+    valid : (N,) bool
+        Heading initialised (statistics use these epochs only).
+    """
+
+    time: np.ndarray
+    err_ned: np.ndarray
+    err_v_ned: np.ndarray
+    err_rpy: np.ndarray
+    err_psi: np.ndarray
+    nees_pos: np.ndarray
+    nees_vel: np.ndarray
+    nees_att: np.ndarray
+    valid: np.ndarray
+
+    def __post_init__(self) -> None:
+        _ro(self.time, self.err_ned, self.err_v_ned, self.err_rpy, self.err_psi, self.nees_pos,
+            self.nees_vel, self.nees_att, self.valid)
+
+
+def compare(result: Any, truth: Any) -> TrajectoryErrors:
+    """Errors and NEES of ``result`` (NavResult) against ``truth`` (TruthTable), see the module doc.
+
+    The truth is taken at the result's epochs (:meth:`TruthTable.at`: exact rows or linear
+    interpolation).
+    """
+    from imunoise.nav.ekf import NavResult, nees
+    from imunoise.nav.io import TruthTable
+
+    if not isinstance(result, NavResult):
+        raise InputError(f"result: expected a NavResult, got {type(result).__name__}")
+    if not isinstance(truth, TruthTable):
+        raise InputError(f"truth: expected a TruthTable, got {type(truth).__name__}")
+    tr = truth.at(result.time)
+    e_ned = earth.lla_to_ned(result.lla[:, 0], result.lla[:, 1], result.lla[:, 2],
+                             tr.lla[:, 0], tr.lla[:, 1], tr.lla[:, 2])
+    e_v = np.asarray(result.v_ned) - tr.v_ned
+    d = np.asarray(result.rpy) - tr.rpy_ned
+    e_rpy = np.pi - np.mod(np.pi - d, 2.0 * np.pi)
+    c_hat = attitude.rpy_to_dcm(result.rpy)
+    c_true = attitude.rpy_to_dcm(tr.rpy_ned)
+    e_psi = attitude.dcm_to_rotvec(c_hat @ np.swapaxes(c_true, -1, -2))
+    n = [nees(result, tr.lla, tr.v_ned, tr.rpy_ned, w) for w in ("pos", "vel", "att")]
+    return TrajectoryErrors(np.array(result.time), np.asarray(e_ned), e_v, e_rpy,
+                            np.asarray(e_psi), n[0], n[1], n[2],
+                            np.array(result.heading_valid, dtype=bool))
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(math.sqrt(np.mean(x * x))) if x.size else math.nan
+
+
+def _max(x: np.ndarray) -> float:
+    return float(np.max(np.abs(x))) if x.size else math.nan
+
+
+@dataclass(frozen=True)
+class ErrorSummary:
+    """Summary statistics over the valid epochs (SI: m, m/s, rad).
+
+    Attributes
+    ----------
+    n_epochs : int
+        Valid epochs used.
+    horizontal_rms, horizontal_max, vertical_rms, vertical_max : float
+        Of |e_N, e_E| and |e_D|, m.
+    velocity_rms : float
+        Of |e_v|, m/s.
+    rpy_rms, rpy_max : tuple of 3 float
+        Roll, pitch, yaw differences, rad.
+    nees_mean : dict of str to float
+        Average NEES of "pos", "vel", "att" (expected 3).
+    nees_in_band : dict of str to float
+        Fraction of the epochs whose NEES lies inside the two-sided 95 % band of χ²₃.
+    band : tuple of 2 float
+        That band.
+    """
+
+    n_epochs: int
+    horizontal_rms: float
+    horizontal_max: float
+    vertical_rms: float
+    vertical_max: float
+    velocity_rms: float
+    rpy_rms: tuple[float, float, float]
+    rpy_max: tuple[float, float, float]
+    nees_mean: dict[str, float]
+    nees_in_band: dict[str, float]
+    band: tuple[float, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (SI, rad), NaN as None."""
+        def clean(v: Any) -> Any:
+            if isinstance(v, float):
+                return v if math.isfinite(v) else None
+            if isinstance(v, tuple | list):
+                return [clean(x) for x in v]
+            if isinstance(v, dict):
+                return {k: clean(x) for k, x in v.items()}
+            return v
+        return {k: clean(getattr(self, k)) for k in self.__dataclass_fields__}
+
+
+def summarize(errors: TrajectoryErrors, level: float = 0.95) -> ErrorSummary:
+    """:class:`ErrorSummary` of ``errors`` over its valid epochs (band at ``level``)."""
+    ok = errors.valid
+    h = np.hypot(errors.err_ned[ok, 0], errors.err_ned[ok, 1])
+    v = errors.err_ned[ok, 2]
+    sp = np.linalg.norm(errors.err_v_ned[ok], axis=1)
+    rpy = errors.err_rpy[ok]
+    lo, hi = nees_band(3, 1, level)
+    means, inside = {}, {}
+    for k, a in (("pos", errors.nees_pos), ("vel", errors.nees_vel), ("att", errors.nees_att)):
+        x = a[ok]
+        x = x[np.isfinite(x)]
+        means[k] = float(np.mean(x)) if x.size else math.nan
+        inside[k] = float(np.mean((x >= lo) & (x <= hi))) if x.size else math.nan
+    return ErrorSummary(int(np.count_nonzero(ok)), _rms(h), _max(h), _rms(v), _max(v),
+                        _rms(sp), (_rms(rpy[:, 0]), _rms(rpy[:, 1]), _rms(rpy[:, 2])),
+                        (_max(rpy[:, 0]), _max(rpy[:, 1]), _max(rpy[:, 2])), means, inside,
+                        (lo, hi))

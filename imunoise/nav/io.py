@@ -1,0 +1,548 @@
+"""Navigation file edges: IMU / GNSS / wheel-speed / truth readers and the trajectory writer.
+
+This is an edge module (it reads and writes files); everything else in :mod:`imunoise.nav`
+works on the in-memory inputs it returns (:class:`~imunoise.nav.ekf.ImuInput`,
+:class:`~imunoise.nav.ekf.GnssInput`, :class:`~imunoise.nav.ekf.WheelInput`, :class:`TruthTable`).
+The readers take exactly the files :func:`imunoise.simulate.drive.write_drive` writes, and any
+user file in the same form.
+
+Common file form
+----------------
+Text, comma (or tab, ``;``, ``|``, whitespace) separated, optionally gzip-compressed; ``#``
+starts a comment line (or a trailing comment); then ONE header line of ``name [unit]`` fields
+(unit in brackets or parentheses), then the data. Column names are matched case-insensitively;
+columns in any order; extra columns are ignored. Every value column needs a unit (in the header,
+or given with ``units={name: unit}`` where a reader accepts it) and is converted to SI through
+:mod:`imunoise.units` (``deg/s``, ``dps``, ``deg/h``, ``g``, ``mg``, ``deg``, ``mrad``,
+``km/h`` ... are understood; a unit of the wrong dimension is an error). Time is in s (``ms``,
+``us``, ``ns`` accepted), on one common time base across the files (not re-zeroed), strictly
+increasing. Errors are :class:`~imunoise.nav._table.NavFileError` (an
+:class:`~imunoise.errors.InputError`) naming the file, the 1-based line (counting comments) and
+the column: a missing column, a missing or wrong unit, a non-number, NaN/inf, a time that does
+not increase, an impossible value.
+
+``imu.csv`` (:func:`read_imu`)
+    ``time [s], gyro_x, gyro_y, gyro_z [rad/s], accel_x, accel_y, accel_z [m/s^2]`` (rates:
+    mean over the sample interval (t_{k−1}, t_k]), or ``time [s], dtheta_x, dtheta_y,
+    dtheta_z [rad], dv_x, dv_y, dv_z [m/s]`` (increments over the interval). The body frame
+    (FLU: x forward, y left, z up, as the simulator writes; or FRD) is a configuration matter
+    (``body_frame`` of the nav config), not part of the file.
+``gnss.csv`` (:func:`read_gnss`)
+    ``time [s], lat [deg], lon [deg], h [m], sigma_e [m], sigma_n [m], sigma_u [m]``; optional
+    velocity ``v_e, v_n, v_u [m/s]`` with ``sigma_ve, sigma_vn, sigma_vu [m/s]`` (all six or
+    none). Antenna position (WGS84 geodetic, ellipsoidal height), its 1-σ per ENU axis (> 0),
+    antenna velocity w.r.t. the Earth in the local ENU frame.
+``wheels.csv`` (:func:`read_wheels`)
+    ``time [s]`` and any non-empty subset of ``v_fl, v_fr, v_bl, v_br [m/s]`` (wheel-centre
+    speeds along the rolling direction, mean over (t_{j−1}, t_j]), optional ``steer [rad]``
+    (θ_S, virtual front centre wheel, positive left). An ABSENT wheel column becomes a NaN
+    column of :attr:`WheelInput.speed` (K, 4) (order FL, FR, BL, BR): that wheel is not
+    measured. A NaN *value* in a present column is an error (drop the column instead).
+``truth.csv`` (:func:`read_truth`)
+    The simulator's truth: ``time [s], lat [deg], lon [deg], h [m], v_e, v_n, v_u [m/s],
+    roll, pitch, yaw [rad]`` (required; ENU/FLU attitude ``C_nb = Rz(yaw) Ry(pitch) Rx(roll)``
+    w.r.t. the local ENU frame, yaw counter-clockwise from East), optional ``e, n, u [m]``
+    (frame 0), ``speed [m/s]``, ``steer [rad]``.
+``traj.csv`` (:func:`write_trajectory`, :data:`TRAJ_COLUMNS`)
+    See :func:`write_trajectory`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from imunoise.errors import InputError
+from imunoise.nav import attitude, earth
+from imunoise.nav._table import Column, NavFileError, Table, read_table
+
+__all__ = ["TRAJ_COLUMNS", "TRAJ_ERROR_COLUMNS", "NavFileError", "TruthTable",
+           "read_gnss", "read_imu", "read_truth", "read_wheels",
+           "write_trajectory"]
+
+_AX = ("x", "y", "z")
+_RATE_COLS = (*(f"gyro_{a}" for a in _AX), *(f"accel_{a}" for a in _AX))
+_INC_COLS = (*(f"dtheta_{a}" for a in _AX), *(f"dv_{a}" for a in _AX))
+WHEEL_COLUMNS: tuple[str, ...] = ("v_fl", "v_fr", "v_bl", "v_br")
+
+_T_NE = attitude.C_NED_ENU   # v_ned = C_NED_ENU v_enu
+
+
+def _ro(*arrays: np.ndarray | None) -> None:
+    for a in arrays:
+        if a is not None:
+            a.flags.writeable = False
+
+
+# ------------------------------------------------------------------------------------ IMU
+
+def read_imu(path: str | os.PathLike[str], *, kind: str | None = None,
+             units: Mapping[str, str] | None = None) -> Any:
+    """Read an IMU file (see the module docstring) into an :class:`~imunoise.nav.ekf.ImuInput`.
+
+    Parameters
+    ----------
+    path : path
+        ``imu.csv`` (or ``.csv.gz``).
+    kind : {"rate", "increment"}, optional
+        Which columns to read; default: ``gyro_*``/``accel_*`` when present (rates), else
+        ``dtheta_*``/``dv_*`` (increments).
+    units : mapping, optional
+        ``{column: unit}`` overriding (or supplying) the header units, e.g.
+        ``{"gyro_x": "deg/s", ...}``.
+
+    Returns
+    -------
+    ImuInput
+        ``time`` (N,) s, ``gyro`` (N, 3) rad/s or rad, ``accel`` (N, 3) m/s² or m/s (input
+        body frame), ``kind``.
+
+    Raises
+    ------
+    NavFileError
+        See the module docstring; also fewer than 2 samples.
+    """
+    from imunoise.nav.ekf import ImuInput
+
+    if kind not in (None, "rate", "increment"):
+        raise InputError(f"kind: expected 'rate', 'increment' or None, got {kind!r}")
+    if kind is None:
+        probe = read_table(path, [Column("time", "time")], unit_overrides=None)
+        present = {n.strip().lower() for n in probe.present}
+        if "gyro_x" in present or "accel_x" in present:
+            kind = "rate"
+        elif "dtheta_x" in present or "dv_x" in present:
+            kind = "increment"
+        else:
+            raise NavFileError(f"{probe.label}: no IMU columns: expected gyro_x..z [rad/s] and "
+                               "accel_x..z [m/s^2] (rates) or dtheta_x..z [rad] and dv_x..z "
+                               f"[m/s] (increments); columns: {', '.join(probe.present)}")
+    names = _RATE_COLS if kind == "rate" else _INC_COLS
+    qty = ("rate", "accel") if kind == "rate" else ("angle", "speed")
+    cols = [Column("time", "time"), *(Column(n, qty[0] if i < 3 else qty[1])
+                                      for i, n in enumerate(names))]
+    t = read_table(path, cols, unit_overrides=units)
+    if t.n_rows < 2:
+        raise NavFileError(f"{t.label}: {t.n_rows} IMU sample; at least 2 are needed")
+    gyro = np.column_stack([t.columns[n] for n in names[:3]])
+    accel = np.column_stack([t.columns[n] for n in names[3:]])
+    time = t.columns["time"]
+    _ro(time, gyro, accel)
+    return ImuInput(time, gyro, accel, kind=kind)
+
+
+# ----------------------------------------------------------------------------------- GNSS
+
+_GNSS_POS = (Column("time", "time"), Column("lat", "angle"), Column("lon", "angle"),
+             Column("h", "length"), Column("sigma_e", "length"), Column("sigma_n", "length"),
+             Column("sigma_u", "length"))
+_GNSS_VEL = ("v_e", "v_n", "v_u", "sigma_ve", "sigma_vn", "sigma_vu")
+
+
+def _positive(t: Table, names: tuple[str, ...]) -> None:
+    for n in names:
+        v = t.columns[n]
+        bad = np.flatnonzero(~(v > 0.0))
+        if bad.size:
+            raise t.fail(int(bad[0]), n, f"a 1-sigma must be > 0, got {float(v[bad[0]]):g}")
+
+
+def read_gnss(path: str | os.PathLike[str]) -> Any:
+    """Read a GNSS fix file (see the module docstring) into a :class:`~imunoise.nav.ekf.GnssInput`.
+
+    Returns
+    -------
+    GnssInput
+        ``time`` (M,) s, ``lla`` (M, 3) [lat rad, lon rad, h m], ``sigma_enu`` (M, 3) m,
+        ``v_enu`` (M, 3) m/s or None, ``sigma_v`` (M, 3) m/s or None.
+
+    Raises
+    ------
+    NavFileError
+        See the module docstring; also |lat| > 90°, a 1-σ ≤ 0, and an incomplete velocity
+        group (some of ``v_e, v_n, v_u, sigma_ve, sigma_vn, sigma_vu`` but not all).
+    """
+    from imunoise.nav.ekf import GnssInput
+
+    cols = [*_GNSS_POS, *(Column(n, "speed", required=False) for n in _GNSS_VEL)]
+    t = read_table(path, cols)
+    have = [n for n in _GNSS_VEL if n in t.columns]
+    if have and len(have) != len(_GNSS_VEL):
+        missing = [n for n in _GNSS_VEL if n not in t.columns]
+        raise NavFileError(f"{t.label}: incomplete velocity columns: has {', '.join(have)} but "
+                           f"not {', '.join(missing)} (give all six or none)")
+    lat = t.columns["lat"]
+    bad = np.flatnonzero(np.abs(lat) > 0.5 * math.pi)
+    if bad.size:
+        raise t.fail(int(bad[0]), "lat", f"latitude {math.degrees(lat[bad[0]]):g}° is outside "
+                     "[-90°, 90°]")
+    sig = ("sigma_e", "sigma_n", "sigma_u")
+    _positive(t, sig + (("sigma_ve", "sigma_vn", "sigma_vu") if have else ()))
+    lla = np.column_stack([lat, t.columns["lon"], t.columns["h"]])
+    sigma = np.column_stack([t.columns[n] for n in sig])
+    v = sv = None
+    if have:
+        v = np.column_stack([t.columns[n] for n in _GNSS_VEL[:3]])
+        sv = np.column_stack([t.columns[n] for n in _GNSS_VEL[3:]])
+    time = t.columns["time"]
+    _ro(time, lla, sigma, v, sv)
+    return GnssInput(time, lla, sigma, v, sv)
+
+
+# --------------------------------------------------------------------------------- wheels
+
+def read_wheels(path: str | os.PathLike[str]) -> Any:
+    """Read a wheel-speed file (module docstring) into a :class:`~imunoise.nav.ekf.WheelInput`.
+
+    Returns
+    -------
+    WheelInput
+        ``time`` (K,) s, ``speed`` (K, 4) m/s in the order FL, FR, BL, BR (NaN columns for
+        wheels absent from the file), ``steer`` (K,) rad or None.
+
+    Raises
+    ------
+    NavFileError
+        See the module docstring; also a file with none of the four wheel columns.
+    """
+    from imunoise.nav.ekf import WheelInput
+
+    cols = [Column("time", "time"), *(Column(n, "speed", required=False) for n in WHEEL_COLUMNS),
+            Column("steer", "angle", required=False)]
+    t = read_table(path, cols)
+    if not any(n in t.columns for n in WHEEL_COLUMNS):
+        raise NavFileError(f"{t.label}: no wheel-speed column: expected some of "
+                           f"{', '.join(f'{n} [m/s]' for n in WHEEL_COLUMNS)}; columns: "
+                           f"{', '.join(t.present)}")
+    speed = np.full((t.n_rows, 4), np.nan)
+    for i, n in enumerate(WHEEL_COLUMNS):
+        if n in t.columns:
+            speed[:, i] = t.columns[n]
+    steer = t.columns.get("steer")
+    time = t.columns["time"]
+    _ro(time, speed, steer)
+    return WheelInput(time, speed, steer)
+
+
+def wheels_present(speed: np.ndarray) -> tuple[str, ...]:
+    """Names (FL, FR, BL, BR) of the measured wheels: the non-NaN columns of ``speed`` (K, 4)."""
+    s = np.asarray(speed, dtype=np.float64)
+    return tuple(w for w, c in zip(("FL", "FR", "BL", "BR"), s.T, strict=True)
+                 if c.size and not np.all(np.isnan(c)))
+
+
+# ---------------------------------------------------------------------------------- truth
+
+@dataclass(frozen=True)
+class TruthTable:
+    """Trajectory truth read from ``truth.csv`` (SI, read-only arrays, N rows).
+
+    Attributes
+    ----------
+    time : ndarray, (N,)
+        s.
+    lla : ndarray, (N, 3)
+        IMU point P: [lat rad, lon rad, h m] (WGS84).
+    v_enu : ndarray, (N, 3)
+        Velocity of P w.r.t. the Earth in the local ENU frame, m/s.
+    rpy_enu : ndarray, (N, 3)
+        Roll, pitch, yaw of the FLU body w.r.t. local ENU (``Rz Ry Rx``), rad, as in the file.
+    v_ned : ndarray, (N, 3)
+        The same velocity in NED, m/s.
+    rpy_ned : ndarray, (N, 3)
+        Roll, pitch, yaw of the FRD body w.r.t. local NED (``Rz Ry Rx``), rad (the filter's
+        output convention; :func:`imunoise.nav.attitude.rpy_enu_flu_to_ned_frd`).
+    p_enu : ndarray (N, 3) or None
+        Position of P in frame 0 (ENU at the scenario origin), m, when in the file.
+    origin_lla : ndarray (3,) or None
+        Frame 0 origin [lat rad, lon rad, h m], recovered from row 0 (``lla`` and ``p_enu``).
+    speed, steer : ndarray (N,) or None
+        v_S (m/s) and θ_S (rad) of the virtual front centre wheel.
+    source : str
+        File name.
+    """
+
+    time: np.ndarray
+    lla: np.ndarray
+    v_enu: np.ndarray
+    rpy_enu: np.ndarray
+    v_ned: np.ndarray
+    rpy_ned: np.ndarray
+    p_enu: np.ndarray | None = None
+    origin_lla: np.ndarray | None = None
+    speed: np.ndarray | None = None
+    steer: np.ndarray | None = None
+    source: str = "<truth>"
+
+    def __post_init__(self) -> None:
+        _ro(self.time, self.lla, self.v_enu, self.rpy_enu, self.v_ned, self.rpy_ned, self.p_enu,
+            self.origin_lla, self.speed, self.steer)
+
+    @property
+    def n_rows(self) -> int:
+        """Number of rows N."""
+        return int(self.time.size)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Metadata (no samples), JSON-ready."""
+        return {"source": self.source, "n_rows": self.n_rows,
+                "t0_s": float(self.time[0]), "t1_s": float(self.time[-1]),
+                "origin_lla": None if self.origin_lla is None else [
+                    math.degrees(self.origin_lla[0]), math.degrees(self.origin_lla[1]),
+                    float(self.origin_lla[2])]}
+
+    def at(self, time: Any) -> TruthTable:
+        """The truth at the epochs ``time`` (s): exact rows where they match, else linear.
+
+        Angles are interpolated on the unwrapped series; the result's attitudes are wrapped
+        again. Epochs outside [time[0], time[-1]] (by more than 1 µs) raise InputError.
+        """
+        t = np.asarray(time, dtype=np.float64).reshape(-1)
+        if t.size == 0:
+            raise InputError("time: no epochs")
+        tol = 1e-6
+        if t[0] < self.time[0] - tol or t[-1] > self.time[-1] + tol:
+            raise InputError(f"time: epochs {t[0]:.6g}..{t[-1]:.6g} s reach outside the truth "
+                             f"({self.source}: {self.time[0]:.6g}..{self.time[-1]:.6g} s)")
+        idx = np.clip(np.searchsorted(self.time, t), 0, self.time.size - 1)
+        idx_lo = np.clip(idx - 1, 0, None)
+        near = np.where(np.abs(self.time[idx_lo] - t) < np.abs(self.time[idx] - t), idx_lo, idx)
+        if np.all(np.abs(self.time[near] - t) <= 1e-9 * max(1.0, abs(float(t[-1])))):
+            def pick(a: np.ndarray | None) -> np.ndarray | None:
+                return None if a is None else a[near].copy()
+            rpy_enu = self.rpy_enu[near].copy()
+            rpy_ned = self.rpy_ned[near].copy()
+        else:
+            def pick(a: np.ndarray | None) -> np.ndarray | None:
+                if a is None:
+                    return None
+                if a.ndim == 1:
+                    return np.asarray(np.interp(t, self.time, a))
+                return np.column_stack([np.interp(t, self.time, a[:, j])
+                                        for j in range(a.shape[1])])
+
+            def ang(a: np.ndarray) -> np.ndarray:
+                u = np.unwrap(a, axis=0)
+                out = np.column_stack([np.interp(t, self.time, u[:, j]) for j in range(3)])
+                out[:, [0, 2]] = np.angle(np.exp(1j * out[:, [0, 2]]))
+                return out
+
+            rpy_enu, rpy_ned = ang(self.rpy_enu), ang(self.rpy_ned)
+        lla = pick(self.lla)
+        assert lla is not None
+        v_enu = pick(self.v_enu)
+        v_ned = pick(self.v_ned)
+        assert v_enu is not None and v_ned is not None
+        return TruthTable(t.copy(), lla, v_enu, rpy_enu, v_ned, rpy_ned, pick(self.p_enu),
+                          self.origin_lla, pick(self.speed), pick(self.steer), self.source)
+
+
+def _origin(lla0: np.ndarray, p0: np.ndarray) -> np.ndarray:
+    """Frame-0 origin from one row: ``r_0 = r_P − C_e0(lat_0, lon_0) p_enu`` (fixed point)."""
+    r_p = earth.lla_to_ecef(lla0[0], lla0[1], lla0[2])
+    o = np.array(lla0, dtype=np.float64)
+    for _ in range(4):                   # converges to rounding in 2-3 steps (|p| ≪ R)
+        c = earth.rot_enu_to_ecef(o[0], o[1])
+        o = earth.ecef_to_lla(r_p - c @ p0)
+    return np.asarray(o, dtype=np.float64)
+
+
+def read_truth(path: str | os.PathLike[str]) -> TruthTable:
+    """Read the simulator's ``truth.csv`` (see the module docstring) into a :class:`TruthTable`.
+
+    Raises
+    ------
+    NavFileError
+        See the module docstring.
+    """
+    req = [Column("time", "time"), Column("lat", "angle"), Column("lon", "angle"),
+           Column("h", "length"), Column("v_e", "speed"), Column("v_n", "speed"),
+           Column("v_u", "speed"), Column("roll", "angle"), Column("pitch", "angle"),
+           Column("yaw", "angle")]
+    opt = [Column("e", "length", False), Column("n", "length", False),
+           Column("u", "length", False), Column("speed", "speed", False),
+           Column("steer", "angle", False)]
+    t = read_table(path, req + opt)
+    c = t.columns
+    lla = np.column_stack([c["lat"], c["lon"], c["h"]])
+    bad = np.flatnonzero(np.abs(lla[:, 0]) > 0.5 * math.pi)
+    if bad.size:
+        raise t.fail(int(bad[0]), "lat", "latitude outside [-90°, 90°]")
+    v_enu = np.column_stack([c["v_e"], c["v_n"], c["v_u"]])
+    rpy_enu = np.column_stack([c["roll"], c["pitch"], c["yaw"]])
+    p_enu = origin = None
+    if all(k in c for k in ("e", "n", "u")):
+        p_enu = np.column_stack([c["e"], c["n"], c["u"]])
+        origin = _origin(lla[0], p_enu[0])
+    v_ned = v_enu @ _T_NE.T
+    return TruthTable(c["time"], lla, v_enu, rpy_enu, v_ned,
+                      attitude.rpy_enu_flu_to_ned_frd(rpy_enu), p_enu, origin, c.get("speed"),
+                      c.get("steer"), t.label)
+
+
+def truth_from_drive(drive: Any) -> TruthTable:
+    """A :class:`TruthTable` of an in-memory :class:`~imunoise.simulate.drive.Drive` (no file)."""
+    tr = drive.truth
+    lla = np.array(tr.lla, dtype=np.float64)
+    v_enu = np.array(tr.v_enu_local, dtype=np.float64)
+    rpy_enu = np.array(tr.rpy, dtype=np.float64)
+    p_enu = np.array(tr.p_enu, dtype=np.float64)
+    origin = np.array(drive.config.scenario.origin_lla, dtype=np.float64)
+    return TruthTable(np.array(tr.time, dtype=np.float64), lla, v_enu, rpy_enu,
+                      v_enu @ _T_NE.T, attitude.rpy_enu_flu_to_ned_frd(rpy_enu), p_enu, origin,
+                      np.array(tr.speed, dtype=np.float64),
+                      np.array(tr.steer, dtype=np.float64), f"drive {drive.config.name}")
+
+
+# ---------------------------------------------------------------------------- trajectory
+
+#: traj.csv columns always written (see :func:`write_trajectory`).
+TRAJ_COLUMNS: tuple[str, ...] = (
+    "time [s]", "lat [deg]", "lon [deg]", "h [m]", "e [m]", "n [m]", "u [m]",
+    "v_n [m/s]", "v_e [m/s]", "v_d [m/s]", "roll [deg]", "pitch [deg]", "yaw [deg]",
+    "sigma_n [m]", "sigma_e [m]", "sigma_d [m]", "sigma_vn [m/s]", "sigma_ve [m/s]",
+    "sigma_vd [m/s]", "sigma_roll [deg]", "sigma_pitch [deg]", "sigma_yaw [deg]",
+    "ba_x [m/s^2]", "ba_y [m/s^2]", "ba_z [m/s^2]", "bg_x [rad/s]", "bg_y [rad/s]",
+    "bg_z [rad/s]", "heading_valid [1]", "static [1]")
+#: Columns added with a truth (estimate − truth; NEES dimensionless).
+TRAJ_ERROR_COLUMNS: tuple[str, ...] = (
+    "err_n [m]", "err_e [m]", "err_d [m]", "err_vn [m/s]", "err_ve [m/s]", "err_vd [m/s]",
+    "err_roll [deg]", "err_pitch [deg]", "err_yaw [deg]", "nees_pos [1]", "nees_vel [1]",
+    "nees_att [1]")
+_DIGITS = 12
+_ANGLE_DIGITS = 14
+
+
+def _rpy_sigma(rpy: np.ndarray, P_att: np.ndarray) -> np.ndarray:
+    """1σ of roll, pitch, yaw (N, 3) rad from the δψ covariance (N, 3, 3).
+
+    ``Ĉ = (I + [δψ×])C`` perturbs the Euler angles by ``δΘ = nG(Θ)⁻¹ δψ`` (eqs. 5-6 of the
+    notes: the n-frame rate relation), so ``P_Θ = G⁻¹ P_att G⁻ᵀ``; NaN at |pitch| = 90°.
+    """
+    cp = np.cos(rpy[:, 1])
+    ok = np.abs(cp) > 1e-9
+    out = np.full(rpy.shape, np.nan)
+    if np.any(ok):
+        g_inv = attitude.euler_rate_matrix_n_inv(rpy[ok])
+        p = g_inv @ P_att[ok] @ np.swapaxes(g_inv, -1, -2)
+        out[ok] = np.sqrt(np.maximum(np.diagonal(p, axis1=-2, axis2=-1), 0.0))
+    return out
+
+
+def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTable | None = None,
+                     *, origin_lla: Any = None, comments: tuple[str, ...] = ()) -> Path:
+    """Write a filter result as ``traj.csv``.
+
+    Columns (:data:`TRAJ_COLUMNS`, in this order): ``time [s]``; the IMU point ``lat [deg],
+    lon [deg], h [m]`` (WGS84, 14 significant digits for lat/lon, 12 otherwise); ``e, n, u
+    [m]``, its position in the ENU tangent frame at the origin (``origin_lla``, else the
+    truth's frame-0 origin when ``truth`` has one — so that e/n/u compare with truth.csv's —
+    else the first output position); ``v_n, v_e, v_d [m/s]`` (NED, w.r.t. the Earth);
+    ``roll, pitch, yaw [deg]`` (FRD body w.r.t. NED, ``C_nb = Rz(yaw) Ry(pitch) Rx(roll)``,
+    yaw clockwise from North); ``sigma_n, sigma_e, sigma_d [m]``, ``sigma_vn, sigma_ve,
+    sigma_vd [m/s]`` (1σ of the NED position and velocity errors); ``sigma_roll,
+    sigma_pitch, sigma_yaw [deg]`` (1σ of the Euler angles, ``G⁻¹ P_att G⁻ᵀ``, see
+    :func:`_rpy_sigma`); ``ba_x, ba_y, ba_z [m/s^2]`` and ``bg_x, bg_y, bg_z [rad/s]``, the
+    estimated total accelerometer and gyro biases in the INPUT body frame (subtracted from the
+    raw samples); ``heading_valid [1]`` and ``static [1]`` (0/1 flags). Then, with ``ins21``:
+    ``sa_x, sa_y, sa_z, sg_x, sg_y, sg_z [1]`` (scale-factor errors); with tyre-radius scale
+    states: one ``eps_* [1]`` column per state (``NavResult.wheel_scale_states``). With a
+    truth, :data:`TRAJ_ERROR_COLUMNS` follow: ``err_n, err_e, err_d [m]``, ``err_vn, err_ve,
+    err_vd [m/s]``, ``err_roll, err_pitch, err_yaw [deg]`` (estimate − truth at the output
+    epochs, :func:`imunoise.nav.evaluate.compare`) and ``nees_pos, nees_vel, nees_att [1]``
+    (written as ``nan`` where undefined, e.g. before the heading is initialised).
+
+    ``#`` comment lines first (frames, origin, ``comments``), then the header, then the rows.
+    The file is written to ``path + ".part"`` and renamed, so a failed run leaves no half file.
+
+    Returns
+    -------
+    Path
+        The written file.
+    """
+    from imunoise.nav import evaluate
+    from imunoise.nav.ekf import NavResult
+    from imunoise.simulate import _csv
+
+    if not isinstance(result, NavResult):
+        raise InputError(f"result: expected a NavResult, got {type(result).__name__}")
+    if truth is not None and not isinstance(truth, TruthTable):
+        raise InputError(f"truth: expected a TruthTable or None, got {type(truth).__name__}")
+    if origin_lla is not None:
+        o = np.asarray(origin_lla, dtype=np.float64)
+        if o.shape != (3,) or not np.all(np.isfinite(o)) or abs(o[0]) > 0.5 * math.pi:
+            raise InputError(f"origin_lla: expected [lat rad, lon rad, h m], got {origin_lla!r}")
+        what = "given origin"
+    elif truth is not None and truth.origin_lla is not None:
+        o, what = np.asarray(truth.origin_lla), f"frame-0 origin of {truth.source}"
+    else:
+        o, what = np.asarray(result.lla[0]), "first output position"
+    lla = np.asarray(result.lla)
+    enu = earth.lla_to_enu(lla[:, 0], lla[:, 1], lla[:, 2], o[0], o[1], o[2])
+    rpy = np.asarray(result.rpy)
+    parts: list[np.ndarray] = [
+        np.asarray(result.time)[:, None], np.degrees(lla[:, :2]), lla[:, 2:3], enu,
+        np.asarray(result.v_ned), np.degrees(rpy), np.asarray(result.sigma_pos),
+        np.asarray(result.sigma_vel), np.degrees(_rpy_sigma(rpy, np.asarray(result.P_att))),
+        np.asarray(result.b_a), np.asarray(result.b_g),
+        np.asarray(result.heading_valid, dtype=np.float64)[:, None],
+        np.asarray(result.static, dtype=np.float64)[:, None]]
+    cols = list(TRAJ_COLUMNS)
+    if result.s_a is not None and result.s_g is not None:
+        parts += [np.asarray(result.s_a), np.asarray(result.s_g)]
+        cols += [f"s{s}_{a} [1]" for s in "ag" for a in _AX]
+    if result.wheel_scale is not None:
+        parts.append(np.asarray(result.wheel_scale))
+        cols += [f"{n} [1]" for n in result.wheel_scale_states]
+    if truth is not None:
+        err = evaluate.compare(result, truth)
+        parts += [err.err_ned, err.err_v_ned, np.degrees(err.err_rpy), err.nees_pos[:, None],
+                  err.nees_vel[:, None], err.nees_att[:, None]]
+        cols += list(TRAJ_ERROR_COLUMNS)
+    data = np.ascontiguousarray(np.column_stack(parts), dtype=np.float64)
+    digits = [_ANGLE_DIGITS if c in ("lat [deg]", "lon [deg]") else _DIGITS for c in cols]
+    head = ["imunoise navigate trajectory of the IMU point",
+            "position WGS84 lat/lon (deg), ellipsoidal h (m); e/n/u (m) in the ENU tangent frame "
+            f"at the {what} [{math.degrees(o[0]):.10f} deg, {math.degrees(o[1]):.10f} deg, "
+            f"{o[2]:.4f} m]",
+            "velocity NED (m/s); attitude FRD body w.r.t. NED, C_nb = Rz(yaw) Ry(pitch) "
+            "Rx(roll), yaw clockwise from North (deg)",
+            f"biases: estimated totals in the input body frame ({result.body_frame}); "
+            f"layout {result.layout}; nan: undefined (e.g. NEES before the heading is known)",
+            *comments]
+    p = Path(path)
+    tmp = p.with_name(p.name + ".part")
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write("".join(f"# {c}\n" for c in head).encode("utf-8"))
+            fh.write((",".join(cols) + "\n").encode("utf-8"))
+            finite = np.isfinite(data)
+            for a in range(0, data.shape[0], 65536):
+                block = data[a:a + 65536]
+                if finite[a:a + 65536].all():
+                    fh.write(_csv.format_block(block, digits))
+                else:
+                    fh.write(_format_with_nan(block, digits))
+        os.replace(tmp, p)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise InputError(f"{p}: cannot write the trajectory ({exc})") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return p
+
+
+def _format_with_nan(block: np.ndarray, digits: list[int]) -> bytes:
+    """CSV rows of a block holding NaN: finite values as ``%.{d}g``, NaN as ``nan``."""
+    fmt = [f"%.{d}g" for d in digits]
+    lines = [",".join("nan" if not math.isfinite(x) else f % x for f, x in zip(fmt, row,
+                                                                           strict=True))
+             for row in block.tolist()]
+    return ("\n".join(lines) + "\n").encode("ascii")
