@@ -463,9 +463,10 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--ignore-ramp", action="store_true",
                    help="drop a rate-ramp term (not realisable in a filter) instead of refusing")
     q.set_defaults(func=_cmd_q)
-    from imunoise import cli_simulate
+    from imunoise import cli_navigate, cli_simulate
 
     cli_simulate.add_parser(sub)
+    cli_navigate.add_parser(sub)
     return p
 
 
