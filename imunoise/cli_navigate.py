@@ -78,9 +78,10 @@ def navigate(args: argparse.Namespace) -> int:
     t2 = time.perf_counter()
     comments = (f"inputs: {args.imu}, {args.gnss}" + (f", {args.wheels}" if args.wheels else "")
                 + f"; noise model: {(model.source or 'model').split(';')[0]}",)
-    path = io.write_trajectory(args.out, result, truth, comments=comments)
+    errors = evaluate.compare(result, truth) if truth is not None else None
+    path = io.write_trajectory(args.out, result, truth, comments=comments, errors=errors)
     t_write = time.perf_counter() - t2
-    summary = evaluate.summarize(evaluate.compare(result, truth)) if truth is not None else None
+    summary = evaluate.summarize(errors) if errors is not None else None
     n_imu = int(imu.time.size)
     doc: dict[str, Any] = {
         "out": str(path), "imu_epochs": n_imu,

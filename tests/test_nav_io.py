@@ -358,3 +358,71 @@ def test_navigate_cli_errors(files: dict[str, Path], tmp_path: Path) -> None:
     with pytest.raises(ImunoiseError, match=r"gnss\.csv: no such file"):
         _cli([*base[:3], "--gnss", str(tmp_path / "gnss.csv"), *base[5:]])
     assert not (tmp_path / "t.csv").exists()
+
+
+def test_rpy_sigma_matches_finite_difference_jacobian() -> None:
+    rng = np.random.default_rng(7)
+    rpy = np.array([[0.1, -0.2, 2.0], [0.0, 0.0, 0.5], [-0.3, 0.4, -3.0]])
+    a = rng.standard_normal((3, 3, 3)) * 1e-3
+    p_att = a @ np.swapaxes(a, 1, 2)
+    got = io._rpy_sigma(rpy, p_att)
+    eps = 1e-7
+    for k in range(3):
+        c = attitude.rpy_to_dcm(rpy[k])
+        jac = np.empty((3, 3))
+        for i in range(3):        # Ĉ = (I + [δψ×]) C, exactly exp([δψ×]) C
+            d = np.zeros(3)
+            d[i] = eps
+            diff = attitude.dcm_to_rpy(attitude.rotvec_to_dcm(d) @ c) - rpy[k]
+            jac[:, i] = (np.pi - np.mod(np.pi - diff, 2 * np.pi)) / eps
+        want = np.sqrt(np.diag(jac @ p_att[k] @ jac.T))
+        # forward differences: relative error O(eps·|∂²|) ≈ 1e-6
+        np.testing.assert_allclose(got[k], want, rtol=1e-5)
+
+
+def test_trajectory_ins21_columns_and_nan(files: dict[str, Path], tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "traj21.csv"
+    nav = _write(tmp_path / "nav.toml", "align_s = 3.0\n")
+    assert _cli(["navigate", "--imu", str(files["imu.csv"]), "--gnss", str(files["gnss.csv"]),
+                 "--wheels", str(files["wheels.csv"]), "--datasheet", "adis16465-1",
+                 "--drive-json", str(files["drive.json"]), "--config", str(nav),
+                 "--layout", "ins21", "--out", str(out), "--truth",
+                 str(files["truth.csv"])]) == 0
+    capsys.readouterr()
+    cols, data = _read_traj(out)
+    for name in ("sa_x [1]", "sg_z [1]", "eps_bl [1]", "eps_br [1]"):
+        assert name in cols, cols
+    c = {n: data[:, i] for i, n in enumerate(cols)}
+    pending = c["heading_valid [1]"] == 0
+    assert pending.any() and (~pending).any()          # heading from the GNSS course
+    assert np.all(np.isnan(c["nees_att [1]"][pending]))
+    assert np.all(np.isfinite(c["nees_pos [1]"][~pending]))
+
+
+def test_evaluate_matches_the_filter_nees(drive: drv.Drive) -> None:
+    from imunoise.nav import ekf, evaluate
+
+    g, w = drive.gnss, drive.wheels
+    assert g is not None and w is not None
+    res = ekf.run(ekf.ImuInput(drive.imu.time, drive.imu.gyro, drive.imu.accel),
+                  drv.load_noise_model("adis16465-1"),
+                  config.config_from_drive(drive, align_s=3.0),
+                  ekf.GnssInput(g.time, np.column_stack([g.lat, g.lon, g.h]), g.sigma_enu,
+                                g.v_enu, g.sigma_v),
+                  ekf.WheelInput(w.time, np.column_stack([np.full((w.time.size, 2), np.nan),
+                                                          w.speed]), w.steer))
+    truth = io.truth_from_drive(drive)
+    err = evaluate.compare(res, truth)
+    tr = truth.at(res.time)
+    for which in ("pos", "vel", "att"):
+        ref = ekf.nees(res, tr.lla, tr.v_ned, tr.rpy_ned, which)
+        np.testing.assert_allclose(getattr(err, f"nees_{which}"), ref, rtol=1e-9,
+                                   equal_nan=True)
+    s = evaluate.summarize(err)
+    ok = err.valid
+    assert s.n_epochs == int(ok.sum())
+    assert s.horizontal_max == pytest.approx(np.max(np.hypot(*err.err_ned[ok, :2].T)))
+    lo, hi = evaluate.nees_band(3, 1)
+    assert (lo, hi) == pytest.approx((0.2158, 9.3484), abs=1e-4)   # χ²₃ 2.5 % / 97.5 %
+    assert evaluate.nees_band(3, 20) == pytest.approx((40.482 / 20, 83.298 / 20), abs=1e-3)

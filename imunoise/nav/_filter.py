@@ -48,6 +48,31 @@ N_KINDS = 6
 
 
 @njit(cache=True)
+def _inject_keep_means(pos: np.ndarray, v: np.ndarray, q: np.ndarray, sens: np.ndarray,
+                       dx: np.ndarray, skind: np.ndarray, sax: np.ndarray, sa0: int, sg0: int,
+                       gidx: np.ndarray, gax: np.ndarray, zacc: np.ndarray, zacc_t: float,
+                       acc_w: np.ndarray, span: float) -> None:  # pragma: no cover
+    """``_meas.inject``, then re-correct the open interval sums for the new gyro bias.
+
+    The ZARU window sum ``zacc`` (over ``zacc_t`` s) and the wheel interval sum ``acc_w`` (over
+    ``span`` s) hold gyro increments corrected with the bias estimate of their time; an update
+    that moves the total gyro bias by Δb must move them by −Δb·duration, or the next ZARU /
+    wheel residual "confirms" the bias of the previous update (a wheel update at standstill
+    then locks a wrong bias and every later ZARU is rejected). Scale-factor changes (ins21)
+    are second order here and not re-applied.
+    """
+    b0 = np.zeros(3)
+    for j in range(gidx.shape[0]):
+        b0[gax[j]] += sens[gidx[j] - 9]
+    _meas.inject(pos, v, q, sens, dx, skind, sax, sa0, sg0)
+    for j in range(gidx.shape[0]):
+        b0[gax[j]] -= sens[gidx[j] - 9]
+    for i in range(3):  # b0 now holds −Δb
+        zacc[i] += b0[i] * zacc_t
+        acc_w[i] += b0[i] * span
+
+
+@njit(cache=True)
 def _record(io: int, tk: float, pos: np.ndarray, v: np.ndarray, q: np.ndarray,
             sens: np.ndarray, P: np.ndarray, aidx: np.ndarray, aax: np.ndarray,
             gidx: np.ndarray, gax: np.ndarray, flag: int, out_t: np.ndarray,
@@ -320,7 +345,8 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                     m += 1
                 nis, stt = kf_update(P, H, r, Rd, m, chi2[m], dx, PHt, S, Lc, K, A)
                 if stt == S_ACCEPTED:
-                    _meas.inject(pos, v, q, sens, dx, skind, sax, sa0, sg0)
+                    _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
+                                       zacc, zacc_t, acc_w, tk - acc_t0)
                     _meas.quat_to_dcm(q, C)
                 if nlog < n_log:
                     log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_WHEELS, nis
@@ -346,7 +372,8 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                 Rd[m] = fcfg[F_NHC_SY] ** 2 if m == 0 else fcfg[F_NHC_SZ] ** 2
             nis, stt = kf_update(P, H, r, Rd, 2, chi2[2], dx, PHt, S, Lc, K, A)
             if stt == S_ACCEPTED:
-                _meas.inject(pos, v, q, sens, dx, skind, sax, sa0, sg0)
+                _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
+                                   zacc, zacc_t, acc_w, tk - acc_t0)
                 _meas.quat_to_dcm(q, C)
             if nlog < n_log:
                 log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_NHC, nis
@@ -360,7 +387,8 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                 Rd[i] = fcfg[F_ZUPT_SIG] ** 2
             nis, stt = kf_update(P, H, r, Rd, 3, chi2[3], dx, PHt, S, Lc, K, A)
             if stt == S_ACCEPTED:
-                _meas.inject(pos, v, q, sens, dx, skind, sax, sa0, sg0)
+                _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
+                                   zacc, zacc_t, acc_w, tk - acc_t0)
                 _meas.quat_to_dcm(q, C)
             if nlog < n_log:
                 log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_ZUPT, nis
@@ -375,7 +403,8 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                     Rd[i] = qg[i] / zacc_t + fcfg[F_ZARU_SIG] ** 2
                 nis, stt = kf_update(P, H, r, Rd, 3, chi2[3], dx, PHt, S, Lc, K, A)
                 if stt == S_ACCEPTED:
-                    _meas.inject(pos, v, q, sens, dx, skind, sax, sa0, sg0)
+                    _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
+                                       zacc, zacc_t, acc_w, tk - acc_t0)
                     _meas.quat_to_dcm(q, C)
                 if nlog < n_log:
                     log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_ZARU, nis
@@ -442,7 +471,8 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                     Rd[i] = g_var[j, i]
                 nis, stt = kf_update(P, H, r, Rd, 3, chi2[3], dx, PHt, S, Lc, K, A)
                 if stt == S_ACCEPTED:
-                    _meas.inject(pos, v, q, sens, dx, skind, sax, sa0, sg0)
+                    _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
+                                       zacc, zacc_t, acc_w, tk - acc_t0)
                     _meas.quat_to_dcm(q, C)
                 if nlog < n_log:
                     log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_GNSS_POS, nis
@@ -455,7 +485,8 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                         Rd[i] = g_vvar[j, i]
                     nis, stt = kf_update(P, H, r, Rd, 3, chi2[3], dx, PHt, S, Lc, K, A)
                     if stt == S_ACCEPTED:
-                        _meas.inject(pos, v, q, sens, dx, skind, sax, sa0, sg0)
+                        _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
+                                           zacc, zacc_t, acc_w, tk - acc_t0)
                         _meas.quat_to_dcm(q, C)
                     if nlog < n_log:
                         log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_GNSS_VEL, nis

@@ -22,7 +22,7 @@ from imunoise import _textio, units
 from imunoise._recording_units import parse_unit
 from imunoise.errors import InputError, RecordingError
 
-__all__ = ["QUANTITIES", "Column", "NavFileError", "Table", "read_table"]
+__all__ = ["QUANTITIES", "Column", "NavFileError", "Table", "header_names", "read_table"]
 
 
 class NavFileError(RecordingError):
@@ -107,6 +107,24 @@ def _factor(quantity: str, unit: str) -> float:
 
 def _key(name: str) -> str:
     return name.strip().lower().replace(" ", "_").replace("-", "_")
+
+
+def header_names(path: str | os.PathLike[str]) -> tuple[str, ...]:
+    """Bare column names of a file's header (the data are not parsed)."""
+    p = Path(os.fspath(path))
+    try:
+        reader = _textio.open_source(p, p.name)
+    except NavFileError:
+        raise
+    except RecordingError as exc:
+        raise NavFileError(str(exc)) from None
+    try:
+        if not reader.has_header:
+            raise NavFileError(f"{p.name}: no header line; the first non-comment line must "
+                               f"name the columns, e.g. 'time [s],...'")
+        return tuple(_textio.split_name_unit(reader.fields)[0])
+    finally:
+        reader.close()
 
 
 def read_table(path: str | os.PathLike[str], columns: Sequence[Column], *,

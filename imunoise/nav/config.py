@@ -391,7 +391,8 @@ def config_from_drive(drive: Any, **overrides: Any) -> NavConfig:
     (when the drive has velocity fixes), ``wheelbase``, ``track``, ``wheel_lever_arms_b`` (the
     level-body wheel centres from the IMU), ``wheel_config`` (``"rear"`` when the rear pair is
     written, else ``"four_steer"`` with all four, else ``"none"``), ``wheel_sigma``
-    (:func:`_wheel_sigma`), ``estimate_wheel_scale="per_wheel"``, and ``earth_rotation`` as
+    (:func:`_wheel_sigma`), ``estimate_wheel_scale="per_wheel"``, ``static_speed_threshold``
+    (5σ of the white wheel noise, at least the NavConfig default), and ``earth_rotation`` as
     simulated. ``overrides`` are further NavConfig fields.
     """
     doc = drive.to_dict() if hasattr(drive, "to_dict") and not isinstance(drive, Mapping) \
@@ -417,6 +418,10 @@ def config_from_drive(drive: Any, **overrides: Any) -> NavConfig:
                                   else "four_steer" if len(names) == 4 else "none")
             kw["wheel_sigma"] = _wheel_sigma(wheels, float(geo["wheel_radius_m"]))
             kw["estimate_wheel_scale"] = "per_wheel"
+            # static when every wheel reads below 5σ of its white noise (a false "moving"
+            # in < 1e-6 of the samples), and never below the NavConfig default
+            kw["static_speed_threshold"] = max(NavConfig().static_speed_threshold,
+                                               5.0 * float(wheels.get("sigma", 0.0)))
         else:
             kw["wheel_config"] = "none"
     except (KeyError, TypeError, ValueError) as exc:

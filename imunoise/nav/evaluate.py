@@ -90,7 +90,7 @@ def compare(result: Any, truth: Any) -> TrajectoryErrors:
     The truth is taken at the result's epochs (:meth:`TruthTable.at`: exact rows or linear
     interpolation).
     """
-    from imunoise.nav.ekf import NavResult, nees
+    from imunoise.nav.ekf import NavResult
     from imunoise.nav.io import TruthTable
 
     if not isinstance(result, NavResult):
@@ -106,10 +106,27 @@ def compare(result: Any, truth: Any) -> TrajectoryErrors:
     c_hat = attitude.rpy_to_dcm(result.rpy)
     c_true = attitude.rpy_to_dcm(tr.rpy_ned)
     e_psi = attitude.dcm_to_rotvec(c_hat @ np.swapaxes(c_true, -1, -2))
-    n = [nees(result, tr.lla, tr.v_ned, tr.rpy_ned, w) for w in ("pos", "vel", "att")]
+    n = [_nees(e, P) for e, P in ((np.asarray(e_ned), result.P_pos), (e_v, result.P_vel),
+                                  (np.asarray(e_psi), result.P_att))]
     return TrajectoryErrors(np.array(result.time), np.asarray(e_ned), e_v, e_rpy,
                             np.asarray(e_psi), n[0], n[1], n[2],
                             np.array(result.heading_valid, dtype=bool))
+
+
+def _nees(e: np.ndarray, P: Any) -> np.ndarray:
+    """``eᵀ P⁻¹ e`` per epoch, (N,), batched; NaN where P is not positive definite.
+
+    The same numbers as :func:`imunoise.nav.ekf.nees` (which loops over the epochs), with the
+    same errors: δr NED through ECEF, δv, and δψ = rotation vector of Ĉ Cᵀ.
+    """
+    p = np.asarray(P, dtype=np.float64)
+    out = np.full(e.shape[0], np.nan)
+    scale = np.maximum(np.abs(p).max(axis=(1, 2)), 1e-300)
+    ok = np.linalg.eigvalsh(p / scale[:, None, None])[:, 0] > 1e-12
+    if np.any(ok):
+        y = np.linalg.solve(p[ok], e[ok][..., None])[..., 0]
+        out[ok] = np.einsum("ki,ki->k", e[ok], y)
+    return out
 
 
 def _rms(x: np.ndarray) -> float:

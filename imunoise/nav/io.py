@@ -45,10 +45,15 @@ not increase, an impossible value.
     (frame 0), ``speed [m/s]``, ``steer [rad]``.
 ``traj.csv`` (:func:`write_trajectory`, :data:`TRAJ_COLUMNS`)
     See :func:`write_trajectory`.
+
+In memory: :func:`truth_from_drive` gives the :class:`TruthTable` of a simulated
+:class:`~imunoise.simulate.drive.Drive` without a file; :func:`wheels_present` names the
+measured wheels of a ``WheelInput.speed`` array.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 from collections.abc import Mapping
@@ -60,15 +65,16 @@ import numpy as np
 
 from imunoise.errors import InputError
 from imunoise.nav import attitude, earth
-from imunoise.nav._table import Column, NavFileError, Table, read_table
+from imunoise.nav._table import Column, NavFileError, Table, header_names, read_table
 
-__all__ = ["TRAJ_COLUMNS", "TRAJ_ERROR_COLUMNS", "NavFileError", "TruthTable",
-           "read_gnss", "read_imu", "read_truth", "read_wheels",
-           "write_trajectory"]
+__all__ = ["TRAJ_COLUMNS", "TRAJ_ERROR_COLUMNS", "WHEEL_COLUMNS", "NavFileError", "TruthTable",
+           "read_gnss", "read_imu", "read_truth", "read_wheels", "truth_from_drive",
+           "wheels_present", "write_trajectory"]
 
 _AX = ("x", "y", "z")
 _RATE_COLS = (*(f"gyro_{a}" for a in _AX), *(f"accel_{a}" for a in _AX))
 _INC_COLS = (*(f"dtheta_{a}" for a in _AX), *(f"dv_{a}" for a in _AX))
+#: Wheel-speed column names, in the order of ``WheelInput.speed`` (FL, FR, BL, BR).
 WHEEL_COLUMNS: tuple[str, ...] = ("v_fl", "v_fr", "v_bl", "v_br")
 
 _T_NE = attitude.C_NED_ENU   # v_ned = C_NED_ENU v_enu
@@ -113,25 +119,26 @@ def read_imu(path: str | os.PathLike[str], *, kind: str | None = None,
     if kind not in (None, "rate", "increment"):
         raise InputError(f"kind: expected 'rate', 'increment' or None, got {kind!r}")
     if kind is None:
-        probe = read_table(path, [Column("time", "time")], unit_overrides=None)
-        present = {n.strip().lower() for n in probe.present}
+        names = header_names(path)
+        present = {n.strip().lower() for n in names}
         if "gyro_x" in present or "accel_x" in present:
             kind = "rate"
         elif "dtheta_x" in present or "dv_x" in present:
             kind = "increment"
         else:
-            raise NavFileError(f"{probe.label}: no IMU columns: expected gyro_x..z [rad/s] and "
-                               "accel_x..z [m/s^2] (rates) or dtheta_x..z [rad] and dv_x..z "
-                               f"[m/s] (increments); columns: {', '.join(probe.present)}")
-    names = _RATE_COLS if kind == "rate" else _INC_COLS
+            raise NavFileError(f"{Path(os.fspath(path)).name}: no IMU columns: expected "
+                               "gyro_x..z [rad/s] and accel_x..z [m/s^2] (rates) or "
+                               "dtheta_x..z [rad] and dv_x..z [m/s] (increments); columns: "
+                               f"{', '.join(names)}")
+    chans = _RATE_COLS if kind == "rate" else _INC_COLS
     qty = ("rate", "accel") if kind == "rate" else ("angle", "speed")
     cols = [Column("time", "time"), *(Column(n, qty[0] if i < 3 else qty[1])
-                                      for i, n in enumerate(names))]
+                                      for i, n in enumerate(chans))]
     t = read_table(path, cols, unit_overrides=units)
     if t.n_rows < 2:
         raise NavFileError(f"{t.label}: {t.n_rows} IMU sample; at least 2 are needed")
-    gyro = np.column_stack([t.columns[n] for n in names[:3]])
-    accel = np.column_stack([t.columns[n] for n in names[3:]])
+    gyro = np.column_stack([t.columns[n] for n in chans[:3]])
+    accel = np.column_stack([t.columns[n] for n in chans[3:]])
     time = t.columns["time"]
     _ro(time, gyro, accel)
     return ImuInput(time, gyro, accel, kind=kind)
@@ -436,7 +443,8 @@ def _rpy_sigma(rpy: np.ndarray, P_att: np.ndarray) -> np.ndarray:
 
 
 def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTable | None = None,
-                     *, origin_lla: Any = None, comments: tuple[str, ...] = ()) -> Path:
+                     *, origin_lla: Any = None, comments: tuple[str, ...] = (),
+                     errors: Any = None) -> Path:
     """Write a filter result as ``traj.csv``.
 
     Columns (:data:`TRAJ_COLUMNS`, in this order): ``time [s]``; the IMU point ``lat [deg],
@@ -460,6 +468,8 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
 
     ``#`` comment lines first (frames, origin, ``comments``), then the header, then the rows.
     The file is written to ``path + ".part"`` and renamed, so a failed run leaves no half file.
+    ``errors``: the :func:`imunoise.nav.evaluate.compare` of ``result`` and ``truth`` when the
+    caller has it already (it is computed otherwise).
 
     Returns
     -------
@@ -501,7 +511,9 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
         parts.append(np.asarray(result.wheel_scale))
         cols += [f"{n} [1]" for n in result.wheel_scale_states]
     if truth is not None:
-        err = evaluate.compare(result, truth)
+        err = errors if errors is not None else evaluate.compare(result, truth)
+        if not isinstance(err, evaluate.TrajectoryErrors) or err.time.shape != result.time.shape:
+            raise InputError("errors: expected the TrajectoryErrors of this result")
         parts += [err.err_ned, err.err_v_ned, np.degrees(err.err_rpy), err.nees_pos[:, None],
                   err.nees_vel[:, None], err.nees_att[:, None]]
         cols += list(TRAJ_ERROR_COLUMNS)
@@ -522,13 +534,16 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
         with open(tmp, "wb") as fh:
             fh.write("".join(f"# {c}\n" for c in head).encode("utf-8"))
             fh.write((",".join(cols) + "\n").encode("utf-8"))
-            finite = np.isfinite(data)
-            for a in range(0, data.shape[0], 65536):
-                block = data[a:a + 65536]
-                if finite[a:a + 65536].all():
-                    fh.write(_csv.format_block(block, digits))
-                else:
-                    fh.write(_format_with_nan(block, digits))
+            # runs of rows with / without NaN (NEES before the heading is known): the fast
+            # compiled formatter for finite rows, Python formatting for the others
+            bad = ~np.all(np.isfinite(data), axis=1)
+            cuts = [0, *(np.flatnonzero(np.diff(bad.astype(np.int8))) + 1).tolist(),
+                    data.shape[0]]
+            for a, b in itertools.pairwise(cuts):
+                for i in range(a, b, 65536):
+                    block = data[i:min(b, i + 65536)]
+                    fh.write(_format_with_nan(block, digits) if bad[a]
+                             else _csv.format_block(block, digits))
         os.replace(tmp, p)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
