@@ -11,6 +11,10 @@
   ``δ(Ĉω̂)_E = (δψ × ω_ie)_E + (C δω)_E``):
   ``δψ_N = −(C δf)_E/g``, ``δψ_E = (C δf)_N/g``,
   ``δψ_D = −((C δω)_E + Ω sin L δψ_N)/(Ω cos L)``.
+* :func:`reference_fix`: the fix whose σ sets the initial covariance of the optional GNSS
+  position-error states. After a static alignment the initial position is that fix, so its
+  error is the fix's: ``δr = e_g + v = −δe_g + v`` (ê_g = 0), and P0 carries
+  ``P_rg = −φ P_gg`` (φ = e^(−|t_0 − t_fix|/τ): the fix may precede the initial epoch).
 """
 
 from __future__ import annotations
@@ -28,8 +32,12 @@ from imunoise.models import NoiseModel
 from imunoise.nav import attitude, earth
 from imunoise.nav.measurements import StateLayout
 
-__all__ = ["Init", "initialize", "sensor_p0", "static_flags"]
+__all__ = ["Init", "initialize", "reference_fix", "sensor_p0", "static_flags"]
 
+#: Fraction of each fix's variance always kept white in R when the GNSS error states carry the
+#: rest (with ``gnss_error_fraction`` = 1 it keeps S positive definite; it adds 1e-4 of the fix
+#: variance, a 5e-5 relative change of its σ).
+GNSS_WHITE_FLOOR = 1e-4
 #: Initial 1σ used for a bias/scale state whose figure the model lacks (accel m/s², gyro
 #: rad/s, scale factor): a conservative consumer-MEMS level.
 DEFAULT_SIGMA = {"accel": 0.05, "gyro": 0.01, "scale": 1e-3}
@@ -91,7 +99,7 @@ def sensor_p0(lay: StateLayout) -> tuple[np.ndarray, list[str]]:
     notes = []
     for k in range(p0.size):
         name = lay.states[9 + k]
-        if p0[k] > 0.0 or lay.skind[k] == 2 or "_gm" in name:
+        if p0[k] > 0.0 or lay.skind[k] >= 2 or "_gm" in name:
             continue
         scale = name.startswith(("sa_", "sg_"))
         key = "scale" if scale else ("accel" if lay.skind[k] == 0 else "gyro")
@@ -113,6 +121,23 @@ class Init:
     pending: bool
     method: str
     notes: tuple[str, ...]
+
+
+def reference_fix(t: np.ndarray, dts: np.ndarray, gnss_time: np.ndarray, config: Any,
+                  initial: Any) -> int:
+    """Index of the fix that initialises the position (static alignment: the last fix at or
+    before the end of the alignment, else the first one) or, with a given initial state, the
+    first fix after the initial epoch (else the last one); −1 without fixes."""
+    if gnss_time.size == 0:
+        return -1
+    half = 0.5 * float(np.median(dts))
+    if initial is not None:
+        k0 = int(np.searchsorted(t, initial.time - half))
+        j = int(np.searchsorted(gnss_time, t[min(k0, t.size - 1)] + half, side="right"))
+        return min(j, gnss_time.size - 1)
+    k0 = int(np.searchsorted(t, t[0] + config.align_s - half))
+    j = int(np.searchsorted(gnss_time, t[min(k0, t.size - 1)] + half, side="right")) - 1
+    return max(j, 0)
 
 
 def _lever_to_imu(fix: np.ndarray, C: np.ndarray, lever: np.ndarray) -> np.ndarray:
@@ -228,6 +253,14 @@ def initialize(t: np.ndarray, dth: np.ndarray, dv: np.ndarray, dts: np.ndarray,
         lh2 = float(lever_g[0] ** 2 + lever_g[1] ** 2)
         P[0, 0] += lh2
         P[1, 1] += lh2
+    if lay.g0 >= 0:  # the initial position error is the fix's (module docstring)
+        gs = slice(lay.g0, lay.g0 + 3)
+        phi = math.exp(-abs(float(t[k0] - gt[j])) / lay.gnss_tau)
+        w = max(1.0 - float(config.gnss_error_fraction), GNSS_WHITE_FLOOR)
+        lever_term = P[0:3, 0:3] - np.diag(g_var[j])  # heading unknown: l_h² (else 0)
+        P[0:3, 0:3] = lever_term + P[gs, gs] + w * np.diag(g_var[j])
+        P[0:3, gs] = -phi * P[gs, gs]
+        P[gs, 0:3] = P[0:3, gs].T
     P[3:6, 3:6] = np.eye(3) * config.zupt_sigma**2
     pos = _lever_to_imu(fix, C, lever_g)
     return Init(k0, pos, np.zeros(3), attitude.rpy_to_quat(rpy), 0.5 * (P + P.T), not heading,

@@ -9,7 +9,10 @@ Conventions of :mod:`imunoise.nav.ekf` / :mod:`imunoise.process_noise`. numba, `
 * :func:`propagate` is ``P ← Φ P Φᵀ + Qd`` with the trapezoidal rule of
   :func:`imunoise.process_noise.discretize` (``Φ = I + FΔt + ½(FΔt)²``,
   ``Qd = ½(Φ G Qc Gᵀ Φᵀ + G Qc Gᵀ)Δt``), evaluated block-wise: the sensor-error rows of F are
-  diagonal (GM decay), so only the 9 navigation rows of Φ are dense.
+  diagonal (GM decay), so only the 9 navigation rows of Φ are dense. :func:`propagate_gm` is the
+  same step with the last ``n_exact`` sensor states discretised exactly (first-order
+  Gauss-Markov states with no coupling into the navigation rows: the GNSS position errors,
+  ``Φ = e^(−Δt/τ)``, ``Qd = q τ/2 (1 − e^(−2Δt/τ))``).
 * :func:`kf_update` is the Joseph form ``P ← (I − KH) P (I − KH)ᵀ + K R Kᵀ`` evaluated as
   ``A = P − K(HP)``, ``P ← A − (A Hᵀ)Kᵀ + K R Kᵀ`` (the same product, O(m n²) instead of
   O(n³)), with the χ² innovation gate.
@@ -33,7 +36,7 @@ from imunoise.constants import (
 )
 
 __all__ = ["S_ACCEPTED", "S_NUMERICAL", "S_REJECTED", "fill_fns", "grav_grad", "kf_update",
-           "nav_block", "propagate"]
+           "nav_block", "propagate", "propagate_gm"]
 
 _A, _E2, _F = WGS84_A, WGS84_E2, WGS84_F
 _GE, _K = WGS84_GAMMA_E, WGS84_SOMIGLIANA_K
@@ -136,8 +139,35 @@ def propagate(P: np.ndarray, F9: np.ndarray, Fns: np.ndarray, dec: np.ndarray, d
     Qvv = C diag(N_a²) Cᵀ, Qpp = C diag(N_g²) Cᵀ. Work arrays Pnn (9, 9) → Φnn, Pns (9, ns)
     → Φns, T (n, n).
     """
+    ns = P.shape[0] - 9
+    propagate_gm(P, F9, Fns, dec, dt, Qvv, Qpp, qs, Pnn, Pns, T, 0, np.empty(ns), np.empty(ns))
+
+
+@njit(cache=True)
+def propagate_gm(P: np.ndarray, F9: np.ndarray, Fns: np.ndarray, dec: np.ndarray, dt: float,
+                 Qvv: np.ndarray, Qpp: np.ndarray, qs: np.ndarray, Pnn: np.ndarray,
+                 Pns: np.ndarray, T: np.ndarray, n_exact: int, phd: np.ndarray,
+                 qdd: np.ndarray) -> None:  # pragma: no cover - compiled
+    """:func:`propagate` with the last ``n_exact`` sensor states discretised exactly.
+
+    Those states must be first-order Gauss-Markov states ``ẋ = dec·x + w`` (PSD ``qs``) with
+    zero columns in Fns (nothing in the navigation error dynamics depends on them), so that Φ
+    is block-diagonal: their Φ entry is ``φ = e^(dec Δt)`` and their Qd entry
+    ``qs (1 − φ²)/(−2 dec)`` (``qs Δt`` if dec = 0), with no cross terms. The others keep the
+    trapezoidal rule (their entries are exactly those of :func:`propagate`). Work arrays phd,
+    qdd (n − 9,): the diagonal Φ and Qd of the sensor states.
+    """
     n = P.shape[0]
     ns = n - 9
+    for k in range(ns):
+        e = dec[k] * dt
+        if k >= ns - n_exact:
+            phd[k] = math.exp(e)
+            qdd[k] = (qs[k] * -math.expm1(2.0 * e) / (-2.0 * dec[k]) if dec[k] != 0.0
+                      else qs[k] * dt)
+        else:
+            phd[k] = 1.0 + e + 0.5 * e * e
+            qdd[k] = 0.5 * (phd[k] * phd[k] + 1.0) * qs[k] * dt
     # Φnn = I + A + ½A², A = F9 dt
     for i in range(9):
         for j in range(9):
@@ -165,8 +195,7 @@ def propagate(P: np.ndarray, F9: np.ndarray, Fns: np.ndarray, dec: np.ndarray, d
                     s += a * P[9 + k, j]
             T[i, j] = s
     for i in range(ns):
-        e = dec[i] * dt
-        ph = 1.0 + e + 0.5 * e * e
+        ph = phd[i]
         for j in range(n):
             T[9 + i, j] = ph * P[9 + i, j]
     # P = T Φᵀ (upper triangle, mirrored)
@@ -181,8 +210,7 @@ def propagate(P: np.ndarray, F9: np.ndarray, Fns: np.ndarray, dec: np.ndarray, d
                     s += T[i, 9 + k] * a
             P[i, j] = s
         for j in range(max(i, 9), n):
-            e = dec[j - 9] * dt
-            P[i, j] = T[i, j] * (1.0 + e + 0.5 * e * e)
+            P[i, j] = T[i, j] * phd[j - 9]
     for i in range(n):
         for j in range(i):
             P[i, j] = P[j, i]
@@ -203,15 +231,12 @@ def propagate(P: np.ndarray, F9: np.ndarray, Fns: np.ndarray, dec: np.ndarray, d
             P[i, j] += 0.5 * s * dt
             if j != i:
                 P[j, i] = P[i, j]
-        for k in range(ns):
-            e = dec[k] * dt
-            s = 0.5 * Pns[i, k] * qs[k] * (1.0 + e + 0.5 * e * e) * dt
+        for k in range(ns - n_exact):  # the exact states have Pns[:, k] = 0: no cross term
+            s = 0.5 * Pns[i, k] * qs[k] * phd[k] * dt
             P[i, 9 + k] += s
             P[9 + k, i] += s
     for k in range(ns):
-        e = dec[k] * dt
-        ph = 1.0 + e + 0.5 * e * e
-        P[9 + k, 9 + k] += 0.5 * (ph * ph + 1.0) * qs[k] * dt
+        P[9 + k, 9 + k] += qdd[k]
 
 
 # --------------------------------------------------------------------------- update

@@ -3,7 +3,9 @@
 :func:`run` is the whole filter over the IMU epochs, one numba function (``cache=True``):
 corrected-increment mechanization (:func:`imunoise.nav._mech.mech_step`), covariance steps
 (:mod:`._dynamics`), the measurement updates (:mod:`._meas`) with closed-loop resets, the
-heading reset from the GNSS course, and the decimated output.
+heading reset from the GNSS course, and the decimated output. With GNSS position-error states
+(``icfg[I_G0] >= 0``: the last three states) their driving PSD follows the σ of the most recent
+fix (``qs = −2 dec · fraction · σ²``) and they are discretised exactly (``propagate_gm``).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from imunoise.nav._dynamics import (
     fill_fns,
     kf_update,
     nav_block,
-    propagate,
+    propagate_gm,
 )
 from imunoise.nav._mech import mech_step
 
@@ -32,11 +34,13 @@ __all__ = ["N_FCFG", "N_ICFG", "N_KINDS", "S_ACCEPTED", "S_NUMERICAL", "S_REJECT
 F_WHEEL_SIG, F_NHC_SY, F_NHC_SZ, F_ZUPT_SIG, F_ZARU_SIG = 0, 1, 2, 3, 4
 F_WHEELBASE, F_TRACK, F_HEAD_VMIN, F_HEAD_MARGIN, F_OMEGA, F_STEER_VMIN = 5, 6, 7, 8, 9, 10
 F_STATIC_V = 11
-N_FCFG = 12
+F_GNSS_FRAC, F_GNSS_WHITE = 12, 13  # correlated fraction of the fix variance; white fraction in R
+N_FCFG = 14
 # integer configuration slots (icfg)
 I_COV_EVERY, I_NHC_EVERY, I_ZUPT_EVERY, I_WHEEL_MODE, I_NHC, I_ZUPT = 0, 1, 2, 3, 4, 5
 I_GVEL, I_PENDING, I_EARTH = 6, 7, 8
-N_ICFG = 9
+I_G0 = 9  # first GNSS position-error state (−1: none)
+N_ICFG = 10
 # wheel modes
 W_NONE, W_REAR, W_FOUR, W_FOUR_STEER = 0, 1, 2, 3
 # measurement kinds (update log)
@@ -75,7 +79,7 @@ def _inject_keep_means(pos: np.ndarray, v: np.ndarray, q: np.ndarray, sens: np.n
 @njit(cache=True)
 def _record(io: int, tk: float, pos: np.ndarray, v: np.ndarray, q: np.ndarray,
             sens: np.ndarray, P: np.ndarray, aidx: np.ndarray, aax: np.ndarray,
-            gidx: np.ndarray, gax: np.ndarray, flag: int, out_t: np.ndarray,
+            gidx: np.ndarray, gax: np.ndarray, g0: int, flag: int, out_t: np.ndarray,
             out_nav: np.ndarray, out_sens: np.ndarray, out_pd: np.ndarray,
             out_blk: np.ndarray, out_bvar: np.ndarray,
             out_flag: np.ndarray) -> None:  # pragma: no cover - compiled
@@ -91,6 +95,10 @@ def _record(io: int, tk: float, pos: np.ndarray, v: np.ndarray, q: np.ndarray,
         for i in range(3):
             for j in range(3):
                 out_blk[io, b, i, j] = P[3 * b + i, 3 * b + j]
+    if g0 >= 0:  # the GNSS position-error block
+        for i in range(3):
+            for j in range(3):
+                out_blk[io, 3, i, j] = P[g0 + i, g0 + j]
     out_bvar[io, :] = 0.0
     for j in range(aidx.shape[0]):
         for m in range(aidx.shape[0]):
@@ -146,7 +154,7 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
     out_nav = np.empty((no, 10))
     out_sens = np.empty((no, ns))
     out_pd = np.empty((no, n))
-    out_blk = np.empty((no, 3, 3, 3))
+    out_blk = np.zeros((no, 4, 3, 3))
     out_bvar = np.empty((no, 6))
     out_flag = np.zeros(no, dtype=np.int8)
     log_t = np.empty(n_log)
@@ -207,6 +215,12 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
     earth = icfg[I_EARTH] != 0
     pending = icfg[I_PENDING] != 0
     wmode = icfg[I_WHEEL_MODE]
+    g0 = icfg[I_G0]
+    n_ex = 3 if g0 >= 0 else 0
+    qsl = qs.copy()  # the GNSS error states' entries follow the latest fix
+    phd = np.empty(ns)
+    qdd = np.empty(ns)
+    g_white = fcfg[F_GNSS_WHITE] if g0 >= 0 else 1.0
     n_g, n_w = g_t.shape[0], w_t.shape[0]
     ig, iw, io = g_start, w_start, 0
     acc_t0 = t[k0]
@@ -218,7 +232,7 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
             P[8, j] = 0.0
             P[j, 8] = 0.0
     if no > 0 and out_k[0] == k0:
-        _record(0, t[k0], pos, v, q, sens, P, aidx, aax, gidx, gax, 0 if pending else 1,
+        _record(0, t[k0], pos, v, q, sens, P, aidx, aax, gidx, gax, g0, 0 if pending else 1,
                 out_t, out_nav, out_sens, out_pd, out_blk, out_bvar, out_flag)
         io = 1
     for k in range(k0 + 1, N):
@@ -295,7 +309,7 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                         b += C[i, m] * qg[m] * C[j, m]
                     Qvv[i, j] = a
                     Qpp[i, j] = b
-            propagate(P, F9, Fns, dec, cov_dt, Qvv, Qpp, qs, Pnn, Pns, T)
+            propagate_gm(P, F9, Fns, dec, cov_dt, Qvv, Qpp, qsl, Pnn, Pns, T, n_ex, phd, qdd)
             if pending:
                 for j in range(n):
                     P[8, j] = 0.0
@@ -436,6 +450,8 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                     rmh, rnh = _meas.radii_h(g_lla[j, 0], g_lla[j, 2])
                     for i in range(3):
                         z[i] = C[i, 0] * lev_g[0] + C[i, 1] * lev_g[1] + C[i, 2] * lev_g[2]
+                        if g0 >= 0:  # the fix minus the receiver-error estimate
+                            z[i] += sens[g0 - 9 + i]
                     pos[0] = g_lla[j, 0] - z[0] / rmh
                     pos[1] = g_lla[j, 1] - z[1] / (rnh * math.cos(g_lla[j, 0]))
                     pos[2] = g_lla[j, 2] + z[2]
@@ -448,6 +464,16 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                     for i in range(3):
                         P[i, i] = g_var[j, i]
                         P[3 + i, 3 + i] = g_vvar[j, i]
+                    if g0 >= 0:
+                        # δr = −δe_g + white: P_r· = −P_g·, P_rr = P_gg + white part of R
+                        for i in range(3):
+                            for jj in range(3, n):
+                                P[i, jj] = -P[g0 + i, jj]
+                                P[jj, i] = P[i, jj]
+                        for i in range(3):
+                            for jj in range(3):
+                                P[i, jj] = P[g0 + i, g0 + jj]
+                            P[i, i] += g_white * g_var[j, i]
                     sv2 = 0.5 * (g_vvar[j, 0] + g_vvar[j, 1])
                     P[8, 8] = sv2 / (gh * gh) + fcfg[F_HEAD_MARGIN] ** 2
                     pending = False
@@ -457,7 +483,7 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                     if g_hasv != 0 and icfg[I_GVEL] != 0:
                         skipped[K_GNSS_VEL] += 1
             else:
-                _meas.gnss_pos(pos, C, lev_g, z, H)
+                _meas.gnss_pos(pos, C, lev_g, sens, g0, z, H)
                 rmh, rnh = _meas.radii_h(pos[0], pos[2])
                 cl = math.cos(pos[0])
                 dtg = g_t[j] - tk  # extrapolate the prediction to the fix time
@@ -468,7 +494,7 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                 r[1] = _wrap(z[1] - g_lla[j, 1]) * rnh * cl
                 r[2] = -(z[2] - g_lla[j, 2])
                 for i in range(3):
-                    Rd[i] = g_var[j, i]
+                    Rd[i] = g_white * g_var[j, i]
                 nis, stt = kf_update(P, H, r, Rd, 3, chi2[3], dx, PHt, S, Lc, K, A)
                 if stt == S_ACCEPTED:
                     _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
@@ -492,6 +518,9 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                         log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_GNSS_VEL, nis
                         log_dof[nlog], log_st[nlog] = 3, stt
                         nlog += 1
+            if g0 >= 0:  # the correlated part's stationary variance: this fix's σ²
+                for i in range(3):
+                    qsl[g0 - 9 + i] = -2.0 * dec[g0 - 9 + i] * fcfg[F_GNSS_FRAC] * g_var[j, i]
             ig += 1
             while ig < n_g and g_t[ig] <= tk + half:  # faster than the IMU: not usable
                 skipped[K_GNSS_POS] += 1
@@ -501,7 +530,7 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
             cv_prev[i] = C[0, i] * v[0] + C[1, i] * v[1] + C[2, i] * v[2]
         if io < no and k == out_k[io]:
             flag = (0 if pending else 1) + (2 if st else 0)
-            _record(io, tk, pos, v, q, sens, P, aidx, aax, gidx, gax, flag, out_t, out_nav,
+            _record(io, tk, pos, v, q, sens, P, aidx, aax, gidx, gax, g0, flag, out_t, out_nav,
                     out_sens, out_pd, out_blk, out_bvar, out_flag)
             io += 1
     return (out_t, out_nav, out_sens, out_pd, out_blk, out_bvar, out_flag, log_t[:nlog],

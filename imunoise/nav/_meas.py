@@ -180,25 +180,33 @@ def _add_sensor(H: np.ndarray, row: int, u0: float, u1: float, u2: float, Jw: np
 
 
 @njit(cache=True)
-def gnss_pos(pos: np.ndarray, C: np.ndarray, lever: np.ndarray, z: np.ndarray,
-             H: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Antenna position: ẑ = [lat, lon, h] of ``r + C l`` (rad, rad, m); H (3, n) per metre NED.
+def gnss_pos(pos: np.ndarray, C: np.ndarray, lever: np.ndarray, sens: np.ndarray, g0: int,
+             z: np.ndarray, H: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Antenna fix: ẑ = [lat, lon, h] of ``r + C l + ê_g`` (rad, rad, m); H (3, n) per metre NED.
 
     The lever arm is carried to geodetic coordinates with the radii at the IMU point (its
     curvature terms are of relative size l/R ≈ 1.6e-7 per metre of lever arm and are left out
-    of H). H = [I, 0, −[(C l)×], 0 ...] in NED metres (the filter scales the geodetic
-    innovation to metres with diag(R_M + h, (R_N + h) cos L, −1)).
+    of H). H = [I, 0, −[(C l)×], 0 ..., I] in NED metres (the filter scales the geodetic
+    innovation to metres with diag(R_M + h, (R_N + h) cos L, −1)). ``g0`` ≥ 0: the GNSS
+    position-error states (N, E, D m) start there; their estimate ê_g (``sens[g0 − 9:]``)
+    moves the prediction (the fix is the antenna plus the receiver's error, ``δe_g = ê_g −
+    e_g``: the last I of H); −1: none.
     """
     rmh, rnh = radii_h(pos[0], pos[2])
     ln0 = C[0, 0] * lever[0] + C[0, 1] * lever[1] + C[0, 2] * lever[2]
     ln1 = C[1, 0] * lever[0] + C[1, 1] * lever[1] + C[1, 2] * lever[2]
     ln2 = C[2, 0] * lever[0] + C[2, 1] * lever[1] + C[2, 2] * lever[2]
-    z[0] = pos[0] + ln0 / rmh
-    z[1] = pos[1] + ln1 / (rnh * math.cos(pos[0]))
-    z[2] = pos[2] - ln2
+    e0 = e1 = e2 = 0.0
+    if g0 >= 0:
+        e0, e1, e2 = sens[g0 - 9], sens[g0 - 8], sens[g0 - 7]
+    z[0] = pos[0] + (ln0 + e0) / rmh
+    z[1] = pos[1] + (ln1 + e1) / (rnh * math.cos(pos[0]))
+    z[2] = pos[2] - (ln2 + e2)
     H[0:3, :] = 0.0
     for i in range(3):
         H[i, i] = 1.0
+        if g0 >= 0:
+            H[i, g0 + i] = 1.0
     # −[(C l)×]
     H[0, 7], H[0, 8] = ln2, -ln1
     H[1, 6], H[1, 8] = -ln2, ln0
@@ -337,7 +345,8 @@ def inject(pos: np.ndarray, v: np.ndarray, q: np.ndarray, sens: np.ndarray, dx: 
     attitude ``C ← exp(−[δψ×]) Ĉ`` (exact inverse of the rotation-vector form of the φ-angle
     error); accel/gyro errors (residual errors of the corrected measurements, corrected
     output ``(raw − b − Σgm)/(1 + s)``): ``b ← b + (1 + ŝ) δb`` for every bias/GM state and
-    ``s ← s + (1 + ŝ) δs`` (exact; ŝ = 0 without scale states); wheel scale ``ε ← ε − δε``.
+    ``s ← s + (1 + ŝ) δs`` (exact; ŝ = 0 without scale states); wheel scale ``ε ← ε − δε``;
+    GNSS position error ``ê_g ← ê_g − δê_g`` (kinds 2 and 3: plain estimated − true states).
     """
     rmh, rnh = radii_h(pos[0], pos[2])
     lat = pos[0]

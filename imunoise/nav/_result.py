@@ -92,6 +92,10 @@ class NavResult:
         "wheels" or "imu".
     warnings : tuple of str
     layout, body_frame : str
+    gnss_error, sigma_gnss_error : (N_out, 3) or None
+        With ``NavConfig.gnss_error_tau_s > 0``: the estimated time-correlated GNSS position
+        error ê_g (fix − true antenna, NED m; states ``eg_n``, ``eg_e``, ``eg_d``) and its 1σ;
+        ``P_gnss_error`` (N_out, 3, 3) its covariance block. None without the states.
     """
 
     time: np.ndarray
@@ -132,6 +136,9 @@ class NavResult:
     warnings: tuple[str, ...] = field(default=())
     layout: str = "ins15"
     body_frame: str = "flu"
+    gnss_error: np.ndarray | None = None
+    sigma_gnss_error: np.ndarray | None = None
+    P_gnss_error: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for f in self.__dataclass_fields__:
@@ -152,18 +159,22 @@ class NavResult:
     def to_dict(self) -> dict[str, Any]:
         """Summary (no time series), JSON-ready: init, statistics, final state and σ."""
         last = -1
+        final: dict[str, Any] = {
+            "lla": self.lla[last].tolist(), "v_ned": self.v_ned[last].tolist(),
+            "rpy": self.rpy[last].tolist(), "sigma_pos": self.sigma_pos[last].tolist(),
+            "sigma_vel": self.sigma_vel[last].tolist(),
+            "sigma_att": self.sigma_att[last].tolist(), "b_a": self.b_a[last].tolist(),
+            "b_g": self.b_g[last].tolist()}
+        if self.gnss_error is not None and self.sigma_gnss_error is not None:
+            final["gnss_error"] = self.gnss_error[last].tolist()
+            final["sigma_gnss_error"] = self.sigma_gnss_error[last].tolist()
         return {
             "n_epochs": self.n, "t0_s": float(self.time[0]), "t1_s": float(self.time[last]),
             "layout": self.layout, "body_frame": self.body_frame, "states": list(self.states),
             "init_method": self.init_method, "init_time_s": self.init_time,
             "heading_time_s": self.heading_time, "static_detector": self.static_detector,
             "stats": [s.to_dict() for s in self.stats], "warnings": list(self.warnings),
-            "final": {"lla": self.lla[last].tolist(), "v_ned": self.v_ned[last].tolist(),
-                      "rpy": self.rpy[last].tolist(),
-                      "sigma_pos": self.sigma_pos[last].tolist(),
-                      "sigma_vel": self.sigma_vel[last].tolist(),
-                      "sigma_att": self.sigma_att[last].tolist(),
-                      "b_a": self.b_a[last].tolist(), "b_g": self.b_g[last].tolist()},
+            "final": final,
         }
 
 
@@ -202,6 +213,10 @@ def build_result(out: tuple[Any, ...], lay: Any, cfg: Any, Tb: np.ndarray, init:
     ws = o_sens[:, widx] if widx else None
     sws = sd[:, [9 + k for k in widx]] if widx else None
     sb = np.sqrt(np.maximum(o_bvar, 0.0))
+    ge = sge = pge = None
+    if lay.g0 >= 0:
+        ge, sge = o_sens[:, lay.g0 - 9:lay.g0 - 6], sd[:, lay.g0:lay.g0 + 3]
+        pge = o_blk[:, 3]
     return NavResult(
         time=o_t, lla=o_nav[:, 0:3], v_ned=o_nav[:, 3:6], rpy=attitude.quat_to_rpy(q),
         sigma_pos=sd[:, 0:3], sigma_vel=sd[:, 3:6], sigma_att=sd[:, 6:9],
@@ -214,7 +229,7 @@ def build_result(out: tuple[Any, ...], lay: Any, cfg: Any, Tb: np.ndarray, init:
         update_nis=l_nis, update_dof=l_dof, update_status=l_st, init_method=init.method,
         init_time=float(o_t[0]), heading_time=None if math.isnan(t_head) else float(t_head),
         static_detector=detector, warnings=tuple(notes), layout=cfg.layout,
-        body_frame=cfg.body_frame)
+        body_frame=cfg.body_frame, gnss_error=ge, sigma_gnss_error=sge, P_gnss_error=pge)
 
 
 def nees(result: NavResult, truth_lla: Any, truth_v_ned: Any, truth_rpy: Any,

@@ -25,6 +25,8 @@ wrong types and out-of-range values are errors naming the file and the field::
 
     gnss_lever_arm_m = [0.2, 0.0, 1.05]  # antenna from the IMU
     use_gnss_velocity = true
+    gnss_error_tau_s = 30                # > 0: Gauss-Markov GNSS position-error states, τ_c s
+    gnss_error_fraction = 1.0            # share of each fix's variance that is correlated
 
     wheel_config = "rear"                # "none" | "rear" | "four" | "four_steer"
     wheelbase_m = 2.7                    # d_FB
@@ -127,6 +129,8 @@ _KEYS: dict[str, tuple[str, str, float, str]] = {
     "ramp": ("ramp", "str", 1.0, "error|ignore"),
     "gnss_lever_arm_m": ("gnss_lever_arm_b", "vec3", 1.0, ""),
     "use_gnss_velocity": ("use_gnss_velocity", "bool", 1.0, ""),
+    "gnss_error_tau_s": ("gnss_error_tau_s", "num", 1.0, ">=0"),
+    "gnss_error_fraction": ("gnss_error_fraction", "num", 1.0, "(0,1]"),
     "wheel_config": ("wheel_config", "str", 1.0, "|".join(WHEEL_CONFIGS)),
     "wheelbase_m": ("wheelbase", "num", 1.0, ">0"),
     "track_m": ("track", "num", 1.0, ">0"),
@@ -177,9 +181,11 @@ class _Reader:
         x = float(v)
         if not math.isfinite(x):
             self.fail(fld, f"must be a finite number, got {v!r}")
-        ok = {"": True, ">0": x > 0.0, ">=0": x >= 0.0, "(0,1)": 0.0 < x < 1.0}[constraint]
+        ok = {"": True, ">0": x > 0.0, ">=0": x >= 0.0, "(0,1)": 0.0 < x < 1.0,
+              "(0,1]": 0.0 < x <= 1.0}[constraint]
         if not ok:
-            self.fail(fld, f"must be {constraint.replace('(0,1)', 'in (0, 1)')}, got {v!r}")
+            text = {"(0,1)": "in (0, 1)", "(0,1]": "in (0, 1]"}.get(constraint, constraint)
+            self.fail(fld, f"must be {text}, got {v!r}")
         return x
 
     def vector(self, fld: str, v: Any, n: int, constraint: str = "") -> tuple[float, ...]:
@@ -392,8 +398,9 @@ def config_from_drive(drive: Any, **overrides: Any) -> NavConfig:
     level-body wheel centres from the IMU), ``wheel_config`` (``"rear"`` when the rear pair is
     written, else ``"four_steer"`` with all four, else ``"none"``), ``wheel_sigma``
     (:func:`_wheel_sigma`), ``estimate_wheel_scale="per_wheel"``, ``static_speed_threshold``
-    (5σ of the white wheel noise, at least the NavConfig default), and ``earth_rotation`` as
-    simulated. ``overrides`` are further NavConfig fields.
+    (5σ of the white wheel noise, at least the NavConfig default), ``gnss_error_tau_s`` (the
+    simulated GNSS error correlation time) and ``earth_rotation`` as simulated. ``overrides``
+    are further NavConfig fields.
     """
     doc = drive.to_dict() if hasattr(drive, "to_dict") and not isinstance(drive, Mapping) \
         else drive
@@ -411,6 +418,9 @@ def config_from_drive(drive: Any, **overrides: Any) -> NavConfig:
         }
         gnss = doc.get("gnss")
         kw["use_gnss_velocity"] = bool(gnss is not None and gnss.get("velocity", False))
+        # the simulated receiver's error correlation time (0: white fixes) — the value a user
+        # of a real receiver sets in the nav TOML (gnss_error_tau_s)
+        kw["gnss_error_tau_s"] = float(gnss.get("correlation_time", 0.0)) if gnss else 0.0
         wheels = doc.get("wheels")
         if wheels is not None:
             names = tuple(wheels.get("wheels", ()))

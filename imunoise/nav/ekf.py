@@ -20,7 +20,37 @@ s_g; then one state per Gauss-Markov term, by the rules of the process_noise doc
 this module does not repeat). These are residual errors of the corrected measurements:
 ``f̂ = f + δb_a + diag(f)δs_a + Σδgm_a``. With ``estimate_wheel_scale`` the tyre-radius scale
 errors follow (one per wheel used, or one common; ``δε = ε̂ − ε``; random constants with 1σ
-``wheel_scale_sigma`` and optional random walk ``wheel_scale_rw``).
+``wheel_scale_sigma`` and optional random walk ``wheel_scale_rw``). With
+``gnss_error_tau_s > 0`` three GNSS position-error states come last (see below).
+
+GNSS position-error states
+--------------------------
+A receiver's position solution has errors correlated over tens of seconds (multipath,
+atmosphere, satellite geometry); treating each fix as independent makes the filter
+overconfident: on ``urban_block`` (τ = 30 s, ADIS16465-1, seeds 0-7) the 8-run average
+position NEES has a mean of ≈ 57 instead of 3; with the states, 3.1, inside the 95 % band at
+every epoch (``tests/test_nav_gnss_error.py``).
+With ``gnss_error_tau_s = τ > 0`` the fix is modelled as ``z = p_antenna + e_g + v``: e_g
+(NED, m; states ``eg_n``, ``eg_e``, ``eg_d``) is a first-order Gauss-Markov process per axis,
+``ė_g = −e_g/τ + w`` (seed digest §1.5, form 2, eq. 114), with stationary variance
+``gnss_error_fraction · σ²_fix``, and v is white with ``R = max(1 − fraction, 1e-4) · Σ_fix``
+(the floor keeps S positive definite for fraction = 1). σ_fix are the fix's own 1σ (ENU →
+NED): the stationary variance follows the most recent fix (the driving PSD
+``2·fraction·σ²/τ`` is updated at every fix; the initial P_gg uses the fix that initialises the
+position, or with a given initial state the first fix after it), so for a constant reported σ
+the total fix error variance is exactly σ². Error state ``δe_g = ê_g − e_g`` (estimated − true
+like every other state); ``H = ∂ẑ/∂δe_g = +I``; reset ``ê_g ← ê_g − δê_g``; between updates
+the nominal ê_g decays by ``e^(−Δt/τ)`` every IMU step, and in the covariance step the block
+is discretised exactly, ``Φ = e^(−Δt/τ)``, ``Qd = fraction·σ²(1 − e^(−2Δt/τ))`` (it has no
+coupling with the other states' dynamics, so this is the exact block of e^(FΔt)). After a
+static alignment the initial position error is the fix's error: P0 carries ``P_rg = −P_gg``
+(decayed by the time between that fix and the initial epoch), ``P_rr = P_gg + R``; likewise
+at the GNSS-course heading reset. The GNSS velocity (Doppler) is not affected. ``NavResult``
+gives ``gnss_error`` (ê_g, NED m: the estimated fix − true antenna), ``sigma_gnss_error`` and
+``P_gnss_error``. τ should be the receiver's: measured on the same drives (30 s errors), τ =
+100 s gives a mean GNSS NIS of 12 (3 expected) and gate rejections, τ = 10 s a position NEES
+of ≈ 5.5, and ``fraction`` = 0.5 (half of these purely correlated errors taken as white)
+≈ 5 (means of the 6-run average NEES).
 
 Nominal state and propagation
 -----------------------------
@@ -51,9 +81,10 @@ reset to 0. The reset Jacobian is taken as the identity (first order: the exact 
 from I by terms of the order of δψ, ~1e-3 or less, which are neglected, as is usual).
 Measurements (models in :mod:`imunoise.nav.measurements`):
 
-1. GNSS antenna position (lever arm ``gnss_lever_arm_b``) with the fix's own σ (ENU → NED),
-   the prediction extrapolated by v·(t_fix − t_k) to the fix time; optional GNSS velocity
-   with the ω_eb × l lever-arm term.
+1. GNSS antenna position (lever arm ``gnss_lever_arm_b``) with the fix's own σ (ENU → NED;
+   with GNSS error states: its white part, and ê_g added to the prediction), the prediction
+   extrapolated by v·(t_fix − t_k) to the fix time; optional GNSS velocity with the
+   ω_eb × l lever-arm term.
 2. Wheel speeds, eq. 43: ``v_W = u_Wᵀ(C_bn v_n + ω_eb_b × r_PW)/(1 + ε_W)``, with u_W of the
    front wheels from θ_S by the exact Ackermann relation (eq. 35) — ``"four_steer"`` takes θ_S
    from the steering sensor, ``"four"`` from the nominal yaw rate and rear-axle speed
@@ -105,11 +136,14 @@ the others counted as skipped).
 Speed: the whole loop is one numba function (:func:`imunoise.nav._filter.run`); measured on
 the 2-core development machine, 47 min of 200 Hz driving with 1 Hz GNSS and 10 Hz rear wheels
 run at ≈ 4.6e5 IMU epochs/s with "ins15" (23 states incl. GM and wheel scales) and ≈ 3.7e5
-with "ins21" (29 states), after a one-off compilation of ≈ 30 s (cached on disk).
+with "ins21" (29 states), after a one-off compilation of ≈ 30 s (cached on disk). The three
+GNSS error states cost ≈ 13 % (same drive, CPU time: "ins15" 4.3e5 → 3.8e5 epochs/s,
+"ins21" 3.5e5 → 3.0e5).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -168,6 +202,14 @@ class NavConfig:
         GNSS antenna relative to the IMU.
     use_gnss_velocity : bool
         Use the fixes' velocity (when they have one).
+    gnss_error_tau_s : float
+        Correlation time τ, s, of the GNSS position-error states (first-order Gauss-Markov per
+        NED axis, module docstring); 0 (default): no such states, each fix independent.
+    gnss_error_fraction : float
+        In (0, 1]: fraction of each fix's variance σ²_fix carried by the correlated part (its
+        stationary variance); the rest, ``max(1 − fraction, 1e-4)·σ²_fix``, stays white in R.
+        Used only with ``gnss_error_tau_s > 0``; default 1 (all of it correlated, as the
+        simulator's Gauss-Markov errors).
     wheel_lever_arms_b : (4, 3) m, optional
         Wheel centres FL, FR, BL, BR relative to the IMU (required with wheels).
     wheelbase, track : float, optional
@@ -245,6 +287,8 @@ class NavConfig:
     out_every: int | None = None
     body_frame: str = "flu"
     ramp: str = "error"
+    gnss_error_tau_s: float = 0.0
+    gnss_error_fraction: float = 1.0
 
     def __post_init__(self) -> None:
         p = "NavConfig."
@@ -301,6 +345,9 @@ class NavConfig:
                              f"{self.body_frame!r}")
         if self.ramp not in ("error", "ignore"):
             raise InputError(f"{p}ramp: expected 'error' or 'ignore', got {self.ramp!r}")
+        _number(p + "gnss_error_tau_s", self.gnss_error_tau_s, lo=0.0)
+        _number(p + "gnss_error_fraction", self.gnss_error_fraction, lo=0.0, open_lo=True,
+                hi=1.0)
 
     @property
     def wheels_used(self) -> tuple[str, ...]:
@@ -421,11 +468,19 @@ def run(imu: ImuInput, noise_model: NoiseModel, config: NavConfig | None = None,
     dvl = np.ascontiguousarray((np.asarray(imu.accel) * k_in) @ Tb.T)
     wt, wdt, wspd, wsteer, wmask = _wheel_arrays(wheels, cfg)
     used = cfg.wheels_used
+    g_tau, g_sig, g_ref = 0.0, np.zeros(3), -1
+    if cfg.gnss_error_tau_s > 0.0 and gnss is not None:
+        g_ref = _align.reference_fix(t, dts, np.asarray(gnss.time), cfg, initial)
+        g_tau = float(cfg.gnss_error_tau_s)
+        g_sig = math.sqrt(cfg.gnss_error_fraction) * np.asarray(gnss.sigma_enu)[g_ref, [1, 0, 2]]
     lay = state_layout(noise_model, cfg.layout, 1.0 / tau, ramp=cfg.ramp,
                        wheel_scale=str(cfg.estimate_wheel_scale) if used else "none",
                        wheels=used, wheel_scale_sigma=cfg.wheel_scale_sigma,
-                       wheel_scale_rw=cfg.wheel_scale_rw)
+                       wheel_scale_rw=cfg.wheel_scale_rw, gnss_error_tau=g_tau,
+                       gnss_error_sigma=g_sig)
     notes = [f"model: {w}" for w in lay.warnings]
+    if cfg.gnss_error_tau_s > 0.0 and gnss is None:
+        notes.append("gnss_error_tau_s: no GNSS fixes given; the GNSS error states are not used")
     lev_g = Tb @ np.array(cfg.gnss_lever_arm_b)
     lev_w, lev_nhc, wheelbase, track = _geometry(cfg, Tb)
     if wheels is not None and not used:
@@ -481,6 +536,8 @@ def run(imu: ImuInput, noise_model: NoiseModel, config: NavConfig | None = None,
     fcfg[_filter.F_OMEGA] = earth.earth_rate_ecef()[2] if cfg.earth_rotation else 0.0
     fcfg[_filter.F_STEER_VMIN] = STEER_SPEED_MIN
     fcfg[_filter.F_STATIC_V] = cfg.static_speed_threshold
+    fcfg[_filter.F_GNSS_FRAC] = cfg.gnss_error_fraction
+    fcfg[_filter.F_GNSS_WHITE] = max(1.0 - cfg.gnss_error_fraction, _align.GNSS_WHITE_FLOOR)
     icfg = np.zeros(_filter.N_ICFG, dtype=np.int64)
     icfg[_filter.I_COV_EVERY], icfg[_filter.I_NHC_EVERY] = cov_every, nhc_every
     icfg[_filter.I_ZUPT_EVERY] = zupt_every
@@ -488,6 +545,7 @@ def run(imu: ImuInput, noise_model: NoiseModel, config: NavConfig | None = None,
     icfg[_filter.I_NHC], icfg[_filter.I_ZUPT] = int(cfg.nhc), int(cfg.zupt)
     icfg[_filter.I_GVEL] = int(use_v)
     icfg[_filter.I_PENDING], icfg[_filter.I_EARTH] = int(init.pending), int(cfg.earth_rotation)
+    icfg[_filter.I_G0] = lay.g0
     from scipy.stats import chi2
 
     thr = np.array([0.0] + [float(chi2.ppf(1.0 - cfg.gating_alpha, m)) for m in range(1, 9)])

@@ -9,12 +9,15 @@ body FRD; errors are estimated − true (δr in NED metres, δv, the φ-angle δ
 ``Ĉ_nb = (I + [δψ×]) C_nb``); accel/gyro error states are residual errors of the corrected
 measurements (``ω̂_ib = ω_ib + δb_g + diag(ω_ib)δs_g + Σδgm``); the wheel tyre-radius scale
 state is ``δε = ε̂ − ε`` (a wheel of radius (1 + ε)R₀ read with R₀ reports ``v/(1 + ε)``, as
-in :mod:`imunoise.simulate.sensors`). Every model returns the predicted measurement ``ẑ`` and
-``H = ∂ẑ/∂δx``.
+in :mod:`imunoise.simulate.sensors`); the optional GNSS position-error states (``eg_n``,
+``eg_e``, ``eg_d``, last) are ``δe_g = ê_g − e_g``, e_g the time-correlated part of the
+receiver's position error (fix − true antenna, NED m). Every model returns the predicted
+measurement ``ẑ`` and ``H = ∂ẑ/∂δx``.
 
 Models (eq. numbers of the notes, seed digest §6/§8)
 -----------------------------------------------------
-* :func:`gnss_position`: antenna at ``r + C_nb l_b``; ẑ geodetic, H per metre NED.
+* :func:`gnss_position`: antenna at ``r + C_nb l_b`` (plus ê_g with the GNSS error states);
+  ẑ geodetic, H per metre NED.
 * :func:`gnss_velocity`: ``v_n + C_nb(ω_eb_b × l_b)``, ``ω_eb = ω_ib − C_bn ω_ie``.
 * :func:`wheel_speed`: eq. 43, ``v_W = u_Wᵀ(C_bn v_n + ω_eb_b × r_PW)/(1 + ε_W)``, u_W from the
   Ackermann angles (:func:`ackermann_angles`, eq. 35) for a front wheel, ``[1, 0, 0]`` rear.
@@ -55,14 +58,15 @@ def _ro(a: Any, dtype: Any = np.float64) -> np.ndarray:
 
 @dataclass(frozen=True)
 class StateLayout:
-    """Error-state layout of the filter: the process_noise states, then the wheel scales.
+    """Error-state layout of the filter: process_noise states, wheel scales, GNSS errors.
 
     Attributes
     ----------
     layout : str
         ``"ins15"`` or ``"ins21"`` (core of :mod:`imunoise.process_noise`).
     states : tuple of str
-        Names of the n states (process_noise names, then ``eps_fl`` ... or ``eps_wheels``).
+        Names of the n states (process_noise names, then ``eps_fl`` ... or ``eps_wheels``,
+        then ``eg_n``, ``eg_e``, ``eg_d`` with GNSS error states).
     n, n_pn : int
         Total states; states from process_noise.
     aidx, aax, gidx, gax : ndarray of int
@@ -72,7 +76,8 @@ class StateLayout:
     dec : ndarray, (n − 9,)
         −1/τ_c of every sensor state (0: not Gauss-Markov), 1/s.
     skind, sax : ndarray of int, (n − 9,)
-        Kind (0 accel, 1 gyro, 2 wheel scale) and axis of every sensor state.
+        Kind (0 accel, 1 gyro, 2 wheel scale, 3 GNSS position error) and axis of every
+        sensor state (GNSS errors: 0 N, 1 E, 2 D).
     qs : ndarray, (n − 9,)
         Driving PSD of every sensor state (unit²/s; 0 for random constants).
     qa, qg : ndarray, (3,)
@@ -83,6 +88,10 @@ class StateLayout:
         Scale state of each wheel FL, FR, BL, BR (−1: none).
     warnings : tuple of str
         Notes of process_noise (P0 left 0, approximations).
+    g0 : int
+        First GNSS position-error state (N, E, D follow; the last three states), −1: none.
+    gnss_tau : float
+        Their correlation time τ, s (0: none).
     """
 
     layout: str
@@ -104,6 +113,8 @@ class StateLayout:
     p0: np.ndarray
     wst: np.ndarray
     warnings: tuple[str, ...] = field(default=())
+    g0: int = -1
+    gnss_tau: float = 0.0
 
     def index(self, name: str) -> int:
         """Position of state ``name`` (InputError if unknown)."""
@@ -116,7 +127,8 @@ class StateLayout:
 def state_layout(model: NoiseModel, layout: str = "ins15", sample_rate: float | None = None,
                  *, ramp: str = "error", wheel_scale: str = "none",
                  wheels: tuple[str, ...] = (), wheel_scale_sigma: float = 0.01,
-                 wheel_scale_rw: float = 0.0) -> StateLayout:
+                 wheel_scale_rw: float = 0.0, gnss_error_tau: float = 0.0,
+                 gnss_error_sigma: Any = (0.0, 0.0, 0.0)) -> StateLayout:
     """The filter's state layout for ``model`` (process_noise rules + wheel scale states).
 
     Parameters
@@ -137,6 +149,12 @@ def state_layout(model: NoiseModel, layout: str = "ins15", sample_rate: float | 
         1σ of the initial scale error (dimensionless).
     wheel_scale_rw : float
         Random-walk density of the scale states, 1/√s (0: random constants).
+    gnss_error_tau : float
+        > 0: append three first-order Gauss-Markov GNSS position-error states ``eg_n``,
+        ``eg_e``, ``eg_d`` (m) with this correlation time τ, s: ``ė = −e/τ + w``
+        (``dec = −1/τ``, driving PSD ``qs = 2σ²/τ``, ``p0 = σ²``). 0: none.
+    gnss_error_sigma : (3,) m
+        Their stationary 1σ (N, E, D), ≥ 0.
     """
     if not isinstance(model, NoiseModel):
         raise InputError(f"model: expected a NoiseModel, got {type(model).__name__}")
@@ -179,12 +197,31 @@ def state_layout(model: NoiseModel, layout: str = "ins15", sample_rate: float | 
     dec = np.concatenate([dec, np.zeros(ne)])
     skind = np.concatenate([skind, np.full(ne, 2, dtype=np.int64)])
     sax = np.concatenate([sax, np.zeros(ne, dtype=np.int64)])
+    ok = isinstance(gnss_error_tau, int | float | np.integer | np.floating) and not isinstance(
+        gnss_error_tau, bool)
+    tau_g = float(gnss_error_tau) if ok else math.nan
+    if not (math.isfinite(tau_g) and tau_g >= 0.0):
+        raise InputError(f"gnss_error_tau: must be a finite number >= 0 s, got "
+                         f"{gnss_error_tau!r}")
+    g0 = -1
+    if tau_g > 0.0:
+        sig = _vec3("gnss_error_sigma", gnss_error_sigma)
+        if np.any(sig < 0.0):
+            raise InputError(f"gnss_error_sigma: 1-sigma values must be >= 0 m, got {sig}")
+        g0 = len(states)
+        states += ["eg_n", "eg_e", "eg_d"]
+        qs += list(2.0 * sig**2 / tau_g)
+        p0 += list(sig**2)
+        dec = np.concatenate([dec, np.full(3, -1.0 / tau_g)])
+        skind = np.concatenate([skind, np.full(3, 3, dtype=np.int64)])
+        sax = np.concatenate([sax, np.arange(3, dtype=np.int64)])
     qc = np.asarray(st.qc)
     return StateLayout(layout, tuple(states), len(states), n_pn,
                        _ro(st.accel_idx, np.int64), _ro(st.accel_ax, np.int64),
                        _ro(st.gyro_idx, np.int64), _ro(st.gyro_ax, np.int64), sa0, sg0,
                        _ro(dec), _ro(skind, np.int64), _ro(sax, np.int64), _ro(qs),
-                       _ro(qc[0:3]), _ro(qc[3:6]), _ro(p0), _ro(wst, np.int64), st.warnings)
+                       _ro(qc[0:3]), _ro(qc[3:6]), _ro(p0), _ro(wst, np.int64), st.warnings,
+                       g0, tau_g if g0 >= 0 else 0.0)
 
 
 @dataclass(frozen=True)
@@ -259,13 +296,16 @@ def _omega(earth_rotation: bool) -> float:
 
 def gnss_position(state: NavState, layout: StateLayout,
                   lever_arm_b: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Predicted antenna [lat, lon, h] (rad, rad, m) and H (3, n) per metre of NED error.
+    """Predicted antenna fix [lat, lon, h] (rad, rad, m) and H (3, n) per metre of NED error.
 
-    ``lever_arm_b``: antenna relative to the IMU, body FRD, m.
+    ``lever_arm_b``: antenna relative to the IMU, body FRD, m. With GNSS error states
+    (``layout.g0 >= 0``) the prediction is the antenna moved by their estimate ê_g (NED m,
+    ``state.sens``) and H has +I in their columns.
     """
     _check(state, layout)
     z, H = np.zeros(3), np.zeros((3, layout.n))
-    _meas.gnss_pos(np.array(state.lla), state.C_nb, _vec3("lever_arm_b", lever_arm_b), z, H)
+    _meas.gnss_pos(np.array(state.lla), state.C_nb, _vec3("lever_arm_b", lever_arm_b),
+                   np.array(state.sens), layout.g0, z, H)
     return z, H
 
 
