@@ -1,4 +1,4 @@
-"""Input checks shared by :mod:`imunoise.nav.attitude` and :mod:`imunoise.nav.time` (private).
+"""Input checks shared by the nav modules and the simulator's reference strapdown (private).
 
 Each check converts to a float64 (or int64) ndarray and raises
 :class:`~imunoise.errors.InputError` whose message starts with the parameter's name.
@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from imunoise.errors import InputError
 
-__all__ = ["ORTHO_TOL", "nonneg", "real", "rotation_matrix", "unit_quat", "vec", "whole"]
+__all__ = ["ORTHO_TOL", "nonneg", "real", "rotation_matrix", "shaped", "unit_quat", "vec", "whole"]
 
 Array = NDArray[np.float64]
 
@@ -85,3 +85,17 @@ def unit_quat(name: str, x: ArrayLike) -> Array:
         raise InputError(f"{name}: must be a unit quaternion [w, x, y, z] (|q| off 1 by "
                          f"{float(np.abs(n - 1.0).max()):.3g}); use quat_normalize first")
     return np.asarray(q / n)
+
+
+def shaped(name: str, x: object, shape: tuple[int, ...]) -> Array:
+    """Finite float64 copy of ``x`` with the given shape (−1: any length ≥ 1)."""
+    try:
+        a = np.array(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected an array of numbers, got {type(x).__name__}") from None
+    if a.ndim != len(shape) or any(s not in (-1, d) for s, d in zip(shape, a.shape, strict=True)):
+        want = "(" + ", ".join("N" if s == -1 else str(s) for s in shape) + ")"
+        raise InputError(f"{name}: expected shape {want}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name}: must be finite")
+    return a

@@ -60,6 +60,7 @@ from numpy.typing import ArrayLike
 
 from imunoise.errors import InputError
 from imunoise.nav import _mech, attitude
+from imunoise.nav._validate import shaped as _array
 
 if TYPE_CHECKING:
     from imunoise.simulate.trajectory import Truth
@@ -71,18 +72,6 @@ Array = np.ndarray
 _ORTHO_TOL = 1e-9  # orthonormality tolerance of a given C_nb
 
 
-def _array(name: str, x: Any, shape: tuple[int, ...]) -> Array:
-    """Finite float64 copy of ``x`` with the given shape (−1: any length ≥ 1)."""
-    try:
-        a = np.array(x, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected an array of numbers, got {type(x).__name__}") from None
-    if a.ndim != len(shape) or any(s not in (-1, d) for s, d in zip(shape, a.shape, strict=True)):
-        want = "(" + ", ".join("N" if s == -1 else str(s) for s in shape) + ")"
-        raise InputError(f"{name}: expected shape {want}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{name}: must be finite")
-    return a
 
 
 def _readonly(a: Array) -> Array:

@@ -33,6 +33,7 @@ from numba import njit
 
 from imunoise.constants import OMEGA_EARTH
 from imunoise.errors import InputError
+from imunoise.nav._validate import shaped as _array
 from imunoise.simulate._tricycle import gravity_ecef_nb
 
 __all__ = ["StrapdownResult", "integrate_strapdown"]
@@ -218,17 +219,6 @@ def _dcm(q: Array) -> Array:
     return C
 
 
-def _array(name: str, x: Any, shape: tuple[int, ...]) -> Array:
-    try:
-        a = np.array(x, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected an array of numbers, got {type(x).__name__}") from None
-    if a.ndim != len(shape) or any(s not in (-1, d) for s, d in zip(shape, a.shape, strict=True)):
-        want = "(" + ", ".join("N" if s == -1 else str(s) for s in shape) + ")"
-        raise InputError(f"{name}: expected shape {want}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{name}: must be finite")
-    return a
 
 
 def integrate_strapdown(delta_theta_b: Any, delta_v_b: Any, rate_hz: float, r_e0: Any,
