@@ -84,6 +84,23 @@ def test_read_simulator_files_exactly(drive: drv.Drive, files: dict[str, Path]) 
     assert io.wheels_present(w.speed) == ("BL", "BR")
 
 
+def test_inputs_from_drive_equal_what_the_files_give(drive: drv.Drive,
+                                                     files: dict[str, Path]) -> None:
+    # In memory (no files) and through the files: the same filter inputs.
+    mem = io.inputs_from_drive(drive)
+    imu = io.read_imu(files["imu.csv"])
+    np.testing.assert_array_equal(mem.imu.gyro, imu.gyro)
+    np.testing.assert_array_equal(mem.imu.accel, imu.accel)
+    assert mem.imu.kind == imu.kind
+    assert mem.gnss is not None and mem.wheels is not None
+    g = io.read_gnss(files["gnss.csv"])
+    np.testing.assert_allclose(mem.gnss.lla, g.lla, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(mem.gnss.sigma_enu, g.sigma_enu)
+    w = io.read_wheels(files["wheels.csv"])
+    np.testing.assert_array_equal(mem.wheels.speed[:, 2:], w.speed[:, 2:])
+    np.testing.assert_array_equal(mem.wheels.steer, w.steer)
+
+
 def test_read_truth_and_frame_conversion(drive: drv.Drive, files: dict[str, Path]) -> None:
     tr = io.read_truth(files["truth.csv"])
     t = drive.truth
