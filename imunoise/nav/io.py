@@ -59,16 +59,14 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from imunoise.errors import InputError
 from imunoise.nav import attitude, earth
 from imunoise.nav._table import Column, NavFileError, Table, header_names, read_table
-
-if TYPE_CHECKING:
-    from imunoise.nav.ekf import GnssInput, ImuInput, WheelInput
+from imunoise.nav.drive_inputs import DriveInputs, inputs_from_drive
 
 __all__ = ["TRAJ_COLUMNS", "TRAJ_ERROR_COLUMNS", "WHEEL_COLUMNS", "DriveInputs", "NavFileError",
            "TruthTable", "inputs_from_drive", "read_gnss", "read_imu", "read_truth",
@@ -408,47 +406,6 @@ def truth_from_drive(drive: Any) -> TruthTable:
                       v_enu @ _T_NE.T, attitude.rpy_enu_flu_to_ned_frd(rpy_enu), p_enu, origin,
                       np.array(tr.speed, dtype=np.float64),
                       np.array(tr.steer, dtype=np.float64), f"drive {drive.config.name}")
-
-
-@dataclass(frozen=True)
-class DriveInputs:
-    """The filter inputs of an in-memory simulated drive (see :func:`inputs_from_drive`).
-
-    Attributes
-    ----------
-    imu : ImuInput
-        IMU samples in the simulator's body frame (FLU; ``NavConfig.body_frame = "flu"``).
-    gnss : GnssInput or None
-        Fixes (antenna lat/lon rad, h m; σ ENU m; velocity ENU m/s when simulated).
-    wheels : WheelInput or None
-        Wheel speeds (FL, FR, BL, BR; NaN columns for wheels not simulated) and steering.
-    """
-
-    imu: ImuInput
-    gnss: GnssInput | None
-    wheels: WheelInput | None
-
-
-def inputs_from_drive(drive: Any) -> DriveInputs:
-    """The :func:`imunoise.nav.ekf.run` inputs of a :class:`~imunoise.simulate.drive.Drive`.
-
-    The same data :func:`read_imu`, :func:`read_gnss` and :func:`read_wheels` return for the
-    drive's files, without writing them (and without the files' 12-digit rounding).
-    """
-    from imunoise.nav.ekf import GnssInput, ImuInput, WheelInput
-
-    imu = ImuInput(drive.imu.time, drive.imu.gyro, drive.imu.accel, kind=drive.imu.output)
-    g, w = drive.gnss, drive.wheels
-    gnss = None if g is None else GnssInput(g.time, np.column_stack([g.lat, g.lon, g.h]),
-                                            g.sigma_enu, g.v_enu, g.sigma_v)
-    wheels = None
-    if w is not None:
-        order = ("FL", "FR", "BL", "BR")
-        speed = np.full((len(w.time), 4), np.nan)
-        for j, name in enumerate(w.wheels):
-            speed[:, order.index(name)] = w.speed[:, j]
-        wheels = WheelInput(w.time, speed, w.steer)
-    return DriveInputs(imu, gnss, wheels)
 
 
 # ---------------------------------------------------------------------------- trajectory
