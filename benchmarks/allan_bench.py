@@ -60,7 +60,7 @@ def _peak_mb() -> float:
 
 
 def _run_imunoise(n: int, k: int, queue: mp.Queue) -> None:  # type: ignore[type-arg]
-    from imunoise import allan
+    from imunoise.stats import deviations as allan
 
     allan.deviations(np.random.default_rng(0).normal(size=(2000, 2)), RATE, STATS)  # JIT warm
     data = make_data(n, k)

@@ -4,7 +4,7 @@
 
 Simulates a drive (the urban_block scenario's segments repeated to ``hours``; IMU at ``rate``,
 GNSS 1 Hz with velocity, four wheel speeds at 10 Hz) in memory, then runs
-:func:`imunoise.nav.ekf.run` with the drive's geometry (rear wheels, NHC, ZUPT/ZARU, output
+:func:`imunoise.nav.filter.ekf.run` with the drive's geometry (rear wheels, NHC, ZUPT/ZARU, output
 at 10 Hz) for the ``ins15`` and the ``ins21`` layout. Prints the IMU epochs per second of each
 run against the target (≥ 100,000 epochs/s for ins15: 1 h at 200 Hz in ≤ 7.2 s), the time to
 simulate, and the peak resident memory of the process.
@@ -51,7 +51,7 @@ def _drive_config(hours: float, rate: float) -> Any:
 
 
 def _inputs(d: Any) -> tuple[Any, Any, Any]:
-    from imunoise.nav import ekf
+    from imunoise.nav.filter import ekf
 
     g, w = d.gnss, d.wheels
     imu = ekf.ImuInput(d.imu.time, d.imu.gyro, d.imu.accel)
@@ -61,7 +61,8 @@ def _inputs(d: Any) -> tuple[Any, Any, Any]:
 
 
 def _run(d: Any, model: Any, layout: str) -> tuple[float, Any]:
-    from imunoise.nav import config, ekf
+    from imunoise.nav import config
+    from imunoise.nav.filter import ekf
 
     imu, gnss, wheels = _inputs(d)
     cfg = config.config_from_drive(d, layout=layout)

@@ -9,7 +9,7 @@
    output file is many times larger than either).
 2. Drive: a 1 h, 200 Hz drive (urban block scenario repeated) with IMU, GNSS and wheels.
 3. Round trip (issue 5): ``seeds`` independent 6 h, 100 Hz recordings of ADIS16465-1 + RRW
-   (the model of tests/test_simulate_static.py) through ``imunoise.analysis.analyze``; prints
+   (the model of tests/test_simulate_static.py) through ``imunoise.pipeline.analyze``; prints
    the distribution of the N, B, K errors of the five-term fit and the fraction of channel
    draws within 5 % / 15 % / 30 %.
 """
@@ -37,8 +37,8 @@ def _rss_mb() -> float:
 
 
 def _static_run(hours: float, rate: float, suffix: str, q: Any) -> None:
-    from imunoise import sources
     from imunoise.simulate import static
+    from imunoise.specs import sources
 
     model = sources.from_datasheet("adis16465-1")
     before = _rss_mb()
@@ -52,8 +52,8 @@ def _static_run(hours: float, rate: float, suffix: str, q: Any) -> None:
 
 
 def _drive_run(q: Any) -> None:
-    from imunoise import sources
     from imunoise.simulate import drive, scenario
+    from imunoise.specs import sources
 
     cfg = scenario.load_scenario("urban_block")
     sc = cfg.scenario
@@ -87,7 +87,7 @@ def _round_trip(seeds: int) -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from test_simulate_static import _round_trip_model  # the model the test uses
 
-    from imunoise import analysis
+    from imunoise import pipeline as analysis
     from imunoise.simulate import static
 
     model = _round_trip_model()

@@ -1,5 +1,5 @@
 """``python -m imunoise`` runs the command-line interface."""
 
-from imunoise.cli import main
+from imunoise.cli.main import main
 
 raise SystemExit(main())

@@ -51,7 +51,7 @@ MICRO_G: float = 1e-6 * STANDARD_GRAVITY
 #: WGS84 Earth rotation rate ω_ie, rad/s (seed digest eq. 161).
 OMEGA_EARTH: float = 7.292115e-5
 
-# WGS84 ellipsoid and normal gravity (NIMA TR8350.2), used by imunoise.process_noise.
+# WGS84 ellipsoid and normal gravity (NIMA TR8350.2), used by imunoise.nav.error_model.
 #: WGS84 semi-major axis a, m.
 WGS84_A: float = 6378137.0
 #: WGS84 flattening f, dimensionless.

@@ -121,7 +121,7 @@ def _largest(axes: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 def q_document(esm: Any) -> dict[str, Any]:
-    """The ``imunoise q`` JSON document of an :class:`~imunoise.process_noise.ErrorStateModel`.
+    """The ``imunoise q`` JSON document of an :class:`~imunoise.nav.error_model.ErrorStateModel`.
 
     ``sensors.gyro`` / ``sensors.accel`` hold N, B, K, turn_on_bias (None where the source
     gives none), sigma_d = N/√dt, sigma_bd = K·√dt and the GM list (sigma, tau_c, phi, q_d),

@@ -1,4 +1,5 @@
-"""Shared test helpers: the reference data beside the checkout (../shared/reference)."""
+"""Shared test helpers: the reference data in ``tests/data`` (copied into the repository with
+their sources; see ``tests/data/README.md``). A missing reference file fails the test."""
 
 from __future__ import annotations
 
@@ -8,15 +9,15 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-REFERENCE = REPO.parent / "shared" / "reference"
+REFERENCE = REPO / "tests" / "data"
 
 
 def reference_dir(*parts: str) -> Path:
-    """Path inside ../shared/reference, or skip the test with a clear message if absent."""
+    """Path inside ``tests/data``; a missing file fails the test (it never skips)."""
     path = REFERENCE.joinpath(*parts)
     if not path.exists():
-        pytest.skip(f"reference data not found at {path} (expected ../shared/reference beside "
-                    f"the repository)")
+        pytest.fail(f"reference data missing: {path} (it is part of the repository: restore it "
+                    f"with git checkout -- tests/data)", pytrace=False)
     return path
 
 

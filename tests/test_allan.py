@@ -9,8 +9,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from imunoise import allan
 from imunoise.errors import ImunoiseError, InputError, InsufficientDataError
+from imunoise.stats import deviations as allan
 
 from .conftest import read_column, read_stable32, reference_dir
 

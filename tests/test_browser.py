@@ -24,7 +24,8 @@ import pytest
 
 pytest.importorskip("playwright.sync_api", reason="the playwright package is not installed")
 
-from imunoise import analysis, recording, report
+from imunoise import pipeline as analysis
+from imunoise import recording, report
 
 from .browser import (
     CHROMIUM,
@@ -37,7 +38,7 @@ from .browser import (
 )
 
 REPO = Path(__file__).resolve().parents[1]
-SERVICE_APP = REPO / "service" / "app.py"
+SERVICE_APP = REPO / "imunoise" / "service" / "app.py"
 JOB_TIMEOUT_S = 120.0
 STARTUP_TIMEOUT_S = 30.0
 
@@ -97,14 +98,14 @@ def serve_command(port: int, data_dir: Path) -> list[str]:
 
 @pytest.fixture
 def service_available() -> None:
-    """Skip unless service/app.py exists and ``imunoise serve`` is a command."""
+    """The web service is part of the package: its absence fails the test (no skip)."""
     if not SERVICE_APP.is_file():
-        pytest.skip(f"web service not written yet: {SERVICE_APP} does not exist")
+        pytest.fail(f"the web service is missing: {SERVICE_APP} does not exist")
     probe = subprocess.run([sys.executable, "-m", "imunoise", "serve", "--help"],
                            capture_output=True, text=True, timeout=60, check=False)
     if probe.returncode != 0:
         last = (probe.stderr.strip().splitlines() or ["(no output)"])[-1]
-        pytest.skip(f"'imunoise serve' is not available yet: {last}")
+        pytest.fail(f"'imunoise serve' does not start: {last}")
 
 
 def _free_port() -> int:

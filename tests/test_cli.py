@@ -10,9 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from imunoise import allan, recording
-from imunoise.cli import main
+from imunoise import recording
+from imunoise.cli.main import main
 from imunoise.constants import DEG
+from imunoise.stats import deviations as allan
 
 
 def test_default_runs_on_bundled_example(capsys: pytest.CaptureFixture[str]) -> None:

@@ -1,4 +1,4 @@
-"""Tests of imunoise.confidence: Greenhall EDF, TOTDEV EDF, chi-square intervals.
+"""Tests of imunoise.stats.edf: Greenhall EDF, TOTDEV EDF, chi-square intervals.
 
 Independent references: allantools.edf_greenhall (LGPL, called only), the Stable32 1.60
 tables of PHASE.DAT, brute-force sums, high-precision decimal arithmetic and Monte Carlo.
@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 from scipy import integrate, stats
 
-from imunoise import confidence as conf
-from imunoise.confidence import (
+from imunoise.errors import InputError, InsufficientDataError
+from imunoise.stats import edf as conf
+from imunoise.stats.edf import (
     DeviationInterval,
     chi2_interval,
     greenhall_edf,
     totdev_edf,
 )
-from imunoise.errors import InputError, InsufficientDataError
 
 from .conftest import REFERENCE
 

@@ -12,11 +12,11 @@ from pathlib import Path
 
 import pytest
 
-from imunoise import datasheet, datasheet_text, units
 from imunoise.constants import DEG, MICRO_G, MILLI_G
-from imunoise.datasheet import QUANTITY_KINDS, DatasheetError
 from imunoise.errors import InputError
-from imunoise.models import FLICKER_FLOOR, NoiseModel
+from imunoise.noise.models import FLICKER_FLOOR, NoiseModel
+from imunoise.specs import datasheet, datasheet_text, units
+from imunoise.specs.datasheet import QUANTITY_KINDS, DatasheetError
 
 DEG_PER_SQRT_H = DEG / 60.0  # 1 °/√h in rad/√s (eqs. 133-134)
 
@@ -52,7 +52,7 @@ def test_library_is_read_through_importlib_resources(tmp_path: Path) -> None:
                 entry.read_text(encoding="utf-8"), entry.name)}
     assert names_from_files == set(datasheet.names())
     assert all(d.file.startswith("datasheets/") for d in datasheet.all_datasheets())
-    code = "from imunoise import datasheet; print(len(datasheet.names()))"
+    code = "from imunoise.specs import datasheet; print(len(datasheet.names()))"
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
                          text=True, check=True)  # not relying on the working directory
     assert int(out.stdout) == len(datasheet.names())

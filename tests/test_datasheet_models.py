@@ -12,8 +12,9 @@ import math
 import numpy as np
 import pytest
 
-from imunoise import datasheet, process_noise
-from imunoise.models import FLICKER_FLOOR, gauss_markov_avar
+from imunoise.nav import error_model as process_noise
+from imunoise.noise.models import FLICKER_FLOOR, gauss_markov_avar
+from imunoise.specs import datasheet
 
 NAMES = datasheet.names()
 

@@ -8,9 +8,12 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from imunoise import allan, analysis, fit, recording
-from imunoise.allan import AllanResult
+from imunoise import pipeline as analysis
+from imunoise import recording
 from imunoise.errors import InputError
+from imunoise.noise import fit
+from imunoise.stats import deviations as allan
+from imunoise.stats.deviations import AllanResult
 
 LN = 2.0 * math.log(2.0) / math.pi
 

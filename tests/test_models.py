@@ -1,4 +1,5 @@
-"""Tests of imunoise.models: closed-form AVAR vs the PSD integral, GM mapping of B, validation."""
+"""Tests of imunoise.noise.models: closed-form AVAR vs the PSD integral, GM mapping of B,
+validation."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import pytest
 
 from imunoise.constants import DEG, DEG_PER_HOUR, MICRO_G
 from imunoise.errors import InputError
-from imunoise.models import (
+from imunoise.noise.models import (
     DEFAULT_BIAS_INSTABILITY_TAU,
     FLICKER_FLOOR,
     GM_PEAK_ADEV,

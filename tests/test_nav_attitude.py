@@ -1,4 +1,4 @@
-"""Tests of imunoise.nav.attitude against independent implementations (scipy's Rotation and
+"""Tests of imunoise.geo.attitude against independent implementations (scipy's Rotation and
 matrix exponential, finite differences, vectors built from physical descriptions) and exact
 round trips, including gimbal lock and 180° rotations."""
 
@@ -14,8 +14,8 @@ from scipy.spatial.transform import Rotation
 
 from imunoise.constants import DEG, DEG_PER_HOUR, OMEGA_EARTH, STANDARD_GRAVITY
 from imunoise.errors import InputError
-from imunoise.nav import attitude as at
-from imunoise.nav import earth
+from imunoise.geo import attitude as at
+from imunoise.geo import earth
 
 EPS = float(np.finfo(np.float64).eps)
 RNG = np.random.default_rng(20240611)

@@ -1,7 +1,7 @@
 """The navigation filter's proofs (issue 6): NEES consistency, outage drift, sensor-grade ordering.
 
 Every test simulates drives in memory (:func:`imunoise.simulate.drive.simulate_drive`) with a
-datasheet noise model, runs :func:`imunoise.nav.ekf.run` and compares with the exact truth.
+datasheet noise model, runs :func:`imunoise.nav.filter.ekf.run` and compares with the exact truth.
 
 Model match. A consistency test must give the filter the true error model: the drives use
 ``bias_instability = "model"`` (the simulator realises B as the same Gauss-Markov terms the
@@ -33,9 +33,11 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from imunoise.nav import config, ekf, evaluate, io
+from imunoise.nav import config, evaluate
+from imunoise.nav.filter import ekf
 from imunoise.simulate import drive as drv
 from imunoise.simulate import scenario as scn
+from imunoise.simulate import to_nav
 
 _HEAD = """
 static_start_s = 30
@@ -130,7 +132,7 @@ def _run(text: str, model_name: str, seed: int, **cfg: Any) -> Run:
     base = {"static_speed_threshold": 0.1, "nhc": False, "wheel_sigma": 0.02}
     nav = config.config_from_drive(d, **(base | cfg))
     res = ekf.run(imu, _model(model_name), nav, gnss, wheels)
-    return Run(res, evaluate.compare(res, io.truth_from_drive(d)))
+    return Run(res, evaluate.compare(res, to_nav.truth_from_drive(d)))
 
 
 def _runs(text: str, model_name: str, seeds: range, **cfg: Any) -> list[Run]:

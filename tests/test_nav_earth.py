@@ -1,4 +1,4 @@
-"""Tests of imunoise.nav.earth: reference tables, independent geometry (the meridian ellipse in
+"""Tests of imunoise.geo.earth: reference tables, independent geometry (the meridian ellipse in
 its parametric form, gradient normals, finite differences), round trips and an exact closed-form
 normal gravity field."""
 
@@ -11,10 +11,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from imunoise import process_noise
 from imunoise.constants import DEG, OMEGA_EARTH, WGS84_A, WGS84_F, WGS84_GAMMA_E, WGS84_GM
 from imunoise.errors import InputError
-from imunoise.nav import earth
+from imunoise.geo import earth
+from imunoise.nav import error_model as process_noise
 
 A = WGS84_A
 B = A * (1.0 - WGS84_F)
@@ -268,7 +268,7 @@ def test_normal_gravity_same_as_process_noise() -> None:
     g = earth.normal_gravity(la, hh)
     ref = np.vectorize(process_noise.normal_gravity)(la, hh)
     assert np.allclose(g, ref, rtol=1e-15, atol=0)
-    g1, dlat, dh = earth._gravity_and_gradient(0.6, 700.0)
+    g1, dlat, dh = earth.gravity_and_gradient(0.6, 700.0)
     assert process_noise._gravity_and_gradient(0.6, 700.0) == (float(g1), float(dlat), float(dh))
 
 
@@ -279,7 +279,7 @@ def test_gravity_against_exact_field(lat_deg: float) -> None:
     # on the ellipsoid Somigliana is exact: limited by γ_e's printed digits (5e-11); measured 4e-12
     assert np.linalg.norm(earth.gravity_ecef(r0) - exact_normal_gravity(r0)) <= 1e-10
     C = earth.rot_enu_to_ecef(lat, lon)
-    _, dg_dlat, _ = earth._gravity_and_gradient(lat, 0.0)
+    _, dg_dlat, _ = earth.gravity_and_gradient(lat, 0.0)
     for h in (1e3, 1e4):
         r = earth.lla_to_ecef(lat, lon, h)
         g_true = C.T @ exact_normal_gravity(r)

@@ -1,5 +1,6 @@
-"""Tests of the navigation filter (imunoise.nav.ekf and its compiled core): F and the covariance
-step against imunoise.process_noise, F against finite differences of the closed-loop nonlinear
+"""Tests of the navigation filter (imunoise.nav.filter.ekf and its compiled core): F and the
+covariance
+step against imunoise.nav.error_model, F against finite differences of the closed-loop nonlinear
 mechanization, the Joseph update and the χ² gate, the static alignment's error model, input
 checks, and a simulated urban drive end to end."""
 
@@ -15,12 +16,16 @@ from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
-from imunoise import process_noise as pn
 from imunoise.constants import DEG, OMEGA_EARTH, WGS84_A, WGS84_E2
 from imunoise.errors import InputError
-from imunoise.models import AxisNoise, GaussMarkov, NoiseModel
-from imunoise.nav import _dynamics, _mech, attitude, earth, ekf
+from imunoise.geo import attitude, earth
+from imunoise.nav import error_model as pn
+from imunoise.nav import mechanization as _mech
+from imunoise.nav.filter import dynamics as _dynamics
+from imunoise.nav.filter import ekf
 from imunoise.nav.measurements import StateLayout, state_layout
+from imunoise.noise.models import AxisNoise, GaussMarkov, NoiseModel
+from imunoise.simulate import to_nav
 
 
 def model() -> NoiseModel:
@@ -66,7 +71,7 @@ def test_F_equals_process_noise(layout: str) -> None:
 
 def test_gravity_gradient_equals_earth() -> None:
     for lat, h in ((0.0, 0.0), (0.7, 300.0), (-1.3, 8000.0)):
-        ref = earth._gravity_and_gradient(lat, h)
+        ref = earth.gravity_and_gradient(lat, h)
         np.testing.assert_allclose(_dynamics.grav_grad(lat, h), [float(x) for x in ref],
                                    rtol=1e-14)
 
@@ -106,7 +111,7 @@ def test_covariance_step_equals_trapezoidal_discretize(dt: float) -> None:
 def test_default_step_against_van_loan() -> None:
     """Measured: the trapezoidal step at the default 0.02 s vs Van Loan, ADIS16465-class model
     at a driving nominal (reported in the filter docs)."""
-    from imunoise.sources import from_datasheet
+    from imunoise.specs.sources import from_datasheet
 
     m = from_datasheet("adis16465-1")
     C = Rotation.from_euler("ZYX", [30.0, 2.0, -1.0], degrees=True).as_matrix()
@@ -370,7 +375,7 @@ def test_input_frames_and_kinds_are_equivalent() -> None:
 def test_imu_static_detector_false_alarm() -> None:
     """Pure white noise is declared static at ≈ (1 − α)^6 of the windows (α = 1e-3 each);
     a 0.5 Hz oscillation of 0.1 m/s² never."""
-    from imunoise.nav import _align
+    from imunoise.nav.filter import align as _align
 
     rng = np.random.default_rng(1)
     m = NoiseModel.isotropic(AxisNoise("gyro", white=1e-4), AxisNoise("accel", white=1e-3))
@@ -439,7 +444,6 @@ def test_bad_inputs_name_the_field() -> None:
 
 @pytest.fixture(scope="module")
 def drive_run() -> tuple[Any, ekf.NavResult, Any]:
-    from imunoise.nav import io as nav_io
     from imunoise.nav.config import config_from_drive
     from imunoise.simulate.drive import load_noise_model, simulate_drive
     from imunoise.simulate.scenario import load_scenario
@@ -462,7 +466,7 @@ def drive_run() -> tuple[Any, ekf.NavResult, Any]:
     imu = ekf.ImuInput(drive.imu.time, drive.imu.gyro, drive.imu.accel, kind=drive.imu.output)
     res = ekf.run(imu, model_, config_from_drive(drive), gnss, ekf.WheelInput(w.time, spd,
                                                                                w.steer))
-    truth = nav_io.truth_from_drive(drive).at(res.time)
+    truth = to_nav.truth_from_drive(drive).at(res.time)
     return drive, res, truth
 
 
@@ -501,13 +505,12 @@ def test_drive_end_to_end(drive_run: tuple[Any, ekf.NavResult, Any]) -> None:
 
 def test_drive_from_a_given_initial_state(drive_run: tuple[Any, ekf.NavResult, Any]) -> None:
     """Start at t = 100 s while moving, from the truth with the stated 1σ."""
-    from imunoise.nav import io as nav_io
     from imunoise.nav.config import config_from_drive
 
     drive, _, _ = drive_run
     d = drive
     t0 = 100.0
-    tr0 = nav_io.truth_from_drive(d).at([t0])
+    tr0 = to_nav.truth_from_drive(d).at([t0])
     init = ekf.InitialState(t0, tr0.lla[0], tr0.v_ned[0], tr0.rpy_ned[0],
                             sigma_nav=[0.5] * 3 + [0.05] * 3 + [0.5 * DEG] * 2 + [1.0 * DEG])
     g = d.gnss
@@ -520,12 +523,12 @@ def test_drive_from_a_given_initial_state(drive_run: tuple[Any, ekf.NavResult, A
         spd[:, ("FL", "FR", "BL", "BR").index(name)] = w.speed[:, i]
     wheels = ekf.WheelInput(w.time, spd)
     # GNSS + NHC + ZUPT/ZARU; the wheels only tell standstill (an IMU-only detector cannot see
-    # the simulator's exponentially creeping stops, see imunoise.nav._align)
+    # the simulator's exponentially creeping stops, see imunoise.nav.filter.align)
     res = ekf.run(imu, d.model, config_from_drive(d, wheel_config="none"), gnss, wheels,
                   initial=init)
     assert res.init_method == "given" and res.time[0] == pytest.approx(t0)
     assert res.static_detector == "wheels" and res.stat("zupt").n_accepted > 0
-    truth = nav_io.truth_from_drive(d).at(res.time)
+    truth = to_nav.truth_from_drive(d).at(res.time)
     e = earth.lla_to_ned(*res.lla[-1], *truth.lla[-1])[:2]
     assert float(e @ np.linalg.solve(res.P_pos[-1][:2, :2], e)) <= chi2.ppf(0.9973, 2)
     assert res.stat("wheels").n_accepted == 0 and res.stat("gnss_pos").n_accepted > 250

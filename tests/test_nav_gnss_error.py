@@ -16,12 +16,14 @@ from scipy.linalg import block_diag, expm
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
-from imunoise import process_noise as pn
 from imunoise.constants import OMEGA_EARTH, WGS84_A, WGS84_E2
 from imunoise.errors import InputError
-from imunoise.models import AxisNoise, GaussMarkov, NoiseModel
-from imunoise.nav import _dynamics, ekf
+from imunoise.nav import error_model as pn
 from imunoise.nav import measurements as M
+from imunoise.nav.filter import dynamics as _dynamics
+from imunoise.nav.filter import ekf
+from imunoise.noise.models import AxisNoise, GaussMarkov, NoiseModel
+from imunoise.simulate import to_nav
 
 TAU = 30.0
 SIGMA = np.array([1.5, 1.2, 3.0])  # stationary 1σ N, E, D, m
@@ -280,7 +282,7 @@ class DriveRun(NamedTuple):
 @lru_cache(maxsize=16)
 def _drive_run(seed: int, tau: float) -> DriveRun:
     """urban_block (noise adis16465-1) with its bundled settings; one filter run."""
-    from imunoise.nav import config, io
+    from imunoise.nav import config
     from imunoise.simulate.drive import simulate_drive
 
     d = simulate_drive(_scenario(), _model(), seed)
@@ -298,7 +300,7 @@ def _drive_run(seed: int, tau: float) -> DriveRun:
     ok = np.abs(res.time[k] - g.time) < 1e-9
     ok[ok] &= res.heading_valid[k[ok]]
     e = np.asarray(g.error_enu)[ok]
-    return DriveRun(res, io.truth_from_drive(d).at(res.time), k[ok],
+    return DriveRun(res, to_nav.truth_from_drive(d).at(res.time), k[ok],
                     np.column_stack([e[:, 1], e[:, 0], -e[:, 2]]))
 
 

@@ -11,9 +11,11 @@ import pytest
 
 from imunoise.constants import DEG
 from imunoise.errors import InputError
-from imunoise.nav import attitude, config, io
+from imunoise.geo import attitude
+from imunoise.nav import config, io
 from imunoise.simulate import drive as drv
 from imunoise.simulate import scenario as scn
+from imunoise.simulate import to_nav
 
 SHORT = """
 name = "nav_io_short"
@@ -87,7 +89,7 @@ def test_read_simulator_files_exactly(drive: drv.Drive, files: dict[str, Path]) 
 def test_inputs_from_drive_equal_what_the_files_give(drive: drv.Drive,
                                                      files: dict[str, Path]) -> None:
     # In memory (no files) and through the files: the same filter inputs.
-    mem = io.inputs_from_drive(drive)
+    mem = to_nav.inputs_from_drive(drive)
     imu = io.read_imu(files["imu.csv"])
     np.testing.assert_array_equal(mem.imu.gyro, imu.gyro)
     np.testing.assert_array_equal(mem.imu.accel, imu.accel)
@@ -116,7 +118,7 @@ def test_read_truth_and_frame_conversion(drive: drv.Drive, files: dict[str, Path
     np.testing.assert_allclose(tr.origin_lla[:2], np.array(t.scenario.origin_lla[:2]),
                                rtol=0, atol=1e-13)       # < 1 µm
     assert abs(tr.origin_lla[2] - t.scenario.origin_lla[2]) < 1e-6
-    mem = io.truth_from_drive(drive)
+    mem = to_nav.truth_from_drive(drive)
     np.testing.assert_allclose(mem.rpy_ned, tr.rpy_ned, rtol=0, atol=1e-15)
 
 
@@ -300,7 +302,7 @@ def test_config_file_errors(tmp_path: Path) -> None:
 # ----------------------------------------------------------------------------- writer + CLI
 
 def _cli(argv: list[str]) -> int:
-    from imunoise import cli_navigate
+    from imunoise.cli import navigate as cli_navigate
 
     p = argparse.ArgumentParser(prog="imunoise")
     sub = p.add_subparsers(dest="command")
@@ -331,7 +333,7 @@ def test_navigate_cli_end_to_end(drive: drv.Drive, files: dict[str, Path], tmp_p
     assert tuple(cols[:len(io.TRAJ_COLUMNS)]) == io.TRAJ_COLUMNS
     assert tuple(cols[-len(io.TRAJ_ERROR_COLUMNS):]) == io.TRAJ_ERROR_COLUMNS
     # the written columns are the result's, converted as documented
-    from imunoise.nav import ekf
+    from imunoise.nav.filter import ekf
 
     cfg = config.config_from_drive_json(files["drive.json"], align_s=3.0)
     res = ekf.run(io.read_imu(files["imu.csv"]), drv.load_noise_model("adis16465-1"), cfg,
@@ -418,7 +420,8 @@ def test_trajectory_ins21_columns_and_nan(files: dict[str, Path], tmp_path: Path
 
 
 def test_evaluate_matches_the_filter_nees(drive: drv.Drive) -> None:
-    from imunoise.nav import ekf, evaluate
+    from imunoise.nav import evaluate
+    from imunoise.nav.filter import ekf
 
     g, w = drive.gnss, drive.wheels
     assert g is not None and w is not None
@@ -429,7 +432,7 @@ def test_evaluate_matches_the_filter_nees(drive: drv.Drive) -> None:
                                 g.v_enu, g.sigma_v),
                   ekf.WheelInput(w.time, np.column_stack([np.full((w.time.size, 2), np.nan),
                                                           w.speed]), w.steer))
-    truth = io.truth_from_drive(drive)
+    truth = to_nav.truth_from_drive(drive)
     err = evaluate.compare(res, truth)
     tr = truth.at(res.time)
     for which in ("pos", "vel", "att"):

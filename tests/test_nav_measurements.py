@@ -14,9 +14,9 @@ from scipy.spatial.transform import Rotation
 
 from imunoise.constants import DEG, WGS84_A, WGS84_E2
 from imunoise.errors import InputError
-from imunoise.models import AxisNoise, GaussMarkov, NoiseModel
-from imunoise.nav import attitude
+from imunoise.geo import attitude
 from imunoise.nav import measurements as M
+from imunoise.noise.models import AxisNoise, GaussMarkov, NoiseModel
 from imunoise.simulate.trajectory import Scenario, Segment, Vehicle, simulate_trajectory
 
 

@@ -5,7 +5,7 @@ are *explained* by the algorithm's leading truncation term, ``(dt⁴/24) ω × �
 two-sample coning correction, accumulated along the truth (a prediction made from the truth
 alone, never from the code under test); (2) a classical coning motion shows the expected orders
 (no correction: drift ∝ dt², two-sample: ∝ dt⁴) and the analytic drift rates; (3) a static body
-stays put for an hour; (4) the kernel geodesy equals imunoise.nav.earth.
+stays put for an hour; (4) the kernel geodesy equals imunoise.geo.earth.
 """
 
 from __future__ import annotations
@@ -19,16 +19,17 @@ from numba import njit
 
 from imunoise.constants import DEG, HOUR
 from imunoise.errors import InputError
-from imunoise.nav import _mech, attitude, earth
+from imunoise.geo import attitude, earth
+from imunoise.nav import mechanization as _mech
 from imunoise.nav.strapdown import (
     Increments,
     NavState,
     Trajectory,
     frd_from_flu,
     from_rates,
-    initial_from_truth,
     integrate,
 )
+from imunoise.simulate.to_nav import initial_from_truth
 from imunoise.simulate.trajectory import Scenario, Segment, Truth, simulate_trajectory
 
 RATE = 200.0

@@ -1,4 +1,4 @@
-"""Tests of imunoise.nav.time: published anchors (GPS epoch, rollovers, GPS − UTC, J2000, MJD 0),
+"""Tests of imunoise.geo.time: published anchors (GPS epoch, rollovers, GPS − UTC, J2000, MJD 0),
 the leap-second table against the system's IERS leap-seconds.list, each leap-second boundary,
 round trips, and the calendar encodings against Python's datetime (an independent calendar)."""
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from imunoise.errors import InputError
-from imunoise.nav import time as gt
+from imunoise.geo import time as gt
 
 WEEK = 604_800
 

@@ -1,4 +1,4 @@
-"""Tests of imunoise.noise_id: lag-1 ACF, B1 / R(n) fallback, carrying, Stable32 PHASE.DAT."""
+"""Tests of imunoise.stats.noise_id: lag-1 ACF, B1 / R(n) fallback, carrying, Stable32 PHASE.DAT."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from imunoise.errors import InputError
-from imunoise.noise_id import (
+from imunoise.stats.noise_id import (
     NoiseId,
     _b1_theory,
     _mvar_avar_ratio,

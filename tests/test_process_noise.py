@@ -1,4 +1,4 @@
-"""Tests of imunoise.process_noise: Van Loan vs closed forms, F vs a finite-difference Jacobian of
+"""Tests of imunoise.nav.error_model: Van Loan vs closed forms, F vs a finite-difference Jacobian of
 a nonlinear NED mechanisation, discrete values, ADEV figures reproduced, P0 and layout rules."""
 
 from __future__ import annotations
@@ -12,11 +12,9 @@ import pytest
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
-from imunoise.allan import deviation
 from imunoise.constants import DEG, DEG_PER_HOUR, OMEGA_EARTH
 from imunoise.errors import InputError
-from imunoise.models import FLICKER_FLOOR, AxisNoise, GaussMarkov, NoiseModel
-from imunoise.process_noise import (
+from imunoise.nav.error_model import (
     WGS84_A,
     WGS84_E2,
     ErrorStateModel,
@@ -28,6 +26,8 @@ from imunoise.process_noise import (
     normal_gravity,
     van_loan,
 )
+from imunoise.noise.models import FLICKER_FLOOR, AxisNoise, GaussMarkov, NoiseModel
+from imunoise.stats.deviations import deviation
 
 N_G = 0.15 * DEG / 60  # ARW 0.15 deg/√h → rad/s/√Hz (eq. 134)
 N_A = 0.05 / 60  # VRW 0.05 m/s/√h → m/s²/√Hz (eq. 138)

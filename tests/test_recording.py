@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from imunoise import _textio, recording
+from imunoise import recording
 from imunoise.constants import (
     DEG,
     DEG_PER_HOUR,
@@ -27,6 +27,7 @@ from imunoise.constants import (
 )
 from imunoise.errors import InputError, InsufficientDataError, RecordingError
 from imunoise.recording import Recording, RecordingWarning, from_array, load, parse_unit
+from imunoise.recording import text as _textio
 
 HEADER = "t [s],gyro_x [deg/s],gyro_y [deg/s],gyro_z [deg/s],ax [g],ay [g],az [g]"
 

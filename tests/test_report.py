@@ -7,7 +7,8 @@ import re
 
 import numpy as np
 
-from imunoise import analysis, recording, report
+from imunoise import pipeline as analysis
+from imunoise import recording, report
 
 SPEC = re.compile(r'<script type="application/json" class="imunoise-figure" '
                   r'data-kind="(\w+)" id="fig\d+-spec">(.*?)</script>', re.S)

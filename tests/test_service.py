@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from imunoise import analysis, recording
+from imunoise import pipeline as analysis
+from imunoise import recording
 
 from .service_helpers import running_server, wait_job
 

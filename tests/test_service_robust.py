@@ -20,9 +20,10 @@ import httpx
 import numpy as np
 import pytest
 
-from imunoise import analysis, recording
-from service.jobs import LocalExecutor, QueueFullError
-from service.store import Store, new_id
+from imunoise import pipeline as analysis
+from imunoise import recording
+from imunoise.service.jobs import LocalExecutor, QueueFullError
+from imunoise.service.store import Store, new_id
 
 from .service_helpers import restart, running_server, stop, wait_job
 

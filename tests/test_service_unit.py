@@ -14,8 +14,8 @@ import pytest
 from fastapi import HTTPException, Request
 from starlette.types import Message
 
-from service.deps import BodyLimit, BodyTooLarge, require_token
-from service.routes.recordings import _check_name, _index_or_name, _suffix
+from imunoise.service.deps import BodyLimit, BodyTooLarge, require_token
+from imunoise.service.routes.recordings import _check_name, _index_or_name, _suffix
 
 
 def run(coro: Coroutine[Any, Any, None]) -> None:

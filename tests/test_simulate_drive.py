@@ -13,7 +13,7 @@ import pytest
 from imunoise import recording
 from imunoise.constants import DEG
 from imunoise.errors import InputError
-from imunoise.models import AxisNoise, NoiseModel
+from imunoise.noise.models import AxisNoise, NoiseModel
 from imunoise.simulate import drive as drv
 from imunoise.simulate import scenario as scn
 from imunoise.simulate.trajectory import simulate_trajectory
@@ -335,7 +335,7 @@ def test_load_noise_model(tmp_path: Path) -> None:
 
 
 def test_csv_formatter_against_printf(tmp_path: Path) -> None:
-    from imunoise.simulate import _csv
+    from imunoise.recording import writer as _csv
 
     rng = np.random.default_rng(0)
     x = rng.standard_normal(50_000) * 10.0 ** rng.integers(-30, 30, 50_000)

@@ -4,7 +4,7 @@ Statistical tests and their false-alarm rates
 ---------------------------------------------
 Every OADEV check compares the estimate at each τ with the theoretical AVAR through the
 chi-square law of the estimator, with an EDF computed here *exactly* for Gaussian data (not
-from the noise identification of imunoise.allan, which at long τ sometimes picks a
+from the noise identification of imunoise.stats.deviations, which at long τ sometimes picks a
 power law whose EDF is ten times too large): the Allan differences D_i of the rate samples are
 a stationary sequence whose autocovariance follows from the semivariogram γ(l) of the
 simulated sequence (derived independently below for every term), so
@@ -32,11 +32,11 @@ import pytest
 from scipy import integrate, signal, stats
 from scipy.signal import fftconvolve
 
-from imunoise import allan
 from imunoise.errors import InputError
-from imunoise.models import AxisNoise, GaussMarkov
-from imunoise.simulate import _flicker
+from imunoise.noise.models import AxisNoise, GaussMarkov
+from imunoise.simulate import flicker as _flicker
 from imunoise.simulate import noise as N
+from imunoise.stats import deviations as allan
 
 P_POINT = 2e-5
 Z_MAX = 5.0
@@ -111,7 +111,8 @@ def oavar_law(gammas: list[Callable[[np.ndarray], np.ndarray]], m: int,
 
 def check_oadev(y: np.ndarray, gammas: list[Callable[[np.ndarray], np.ndarray]],
                 ms: list[int], theory: np.ndarray | None = None) -> None:
-    """OADEV of y (imunoise.allan, rate data) inside the 1 − P_POINT chi-square interval."""
+    """OADEV of y (imunoise.stats.deviations, rate data) inside the 1 − P_POINT chi-square
+    interval."""
     n = y.shape[0]
     res = allan.deviation(y, RATE, "oadev", taus=np.array(ms) / RATE, data_type="rate",
                           edf="sampled")

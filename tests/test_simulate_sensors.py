@@ -16,8 +16,8 @@ from scipy import stats
 
 from imunoise.constants import DEG
 from imunoise.errors import InputError
-from imunoise.models import AxisNoise, NoiseModel
-from imunoise.nav import earth
+from imunoise.geo import earth
+from imunoise.noise.models import AxisNoise, NoiseModel
 from imunoise.simulate import sensors
 from imunoise.simulate.trajectory import Scenario, Segment, Truth, simulate_trajectory
 

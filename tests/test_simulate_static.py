@@ -11,11 +11,13 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from imunoise import cli, models, recording, sources
+from imunoise import cli, recording
 from imunoise.constants import DEG, OMEGA_EARTH
 from imunoise.errors import InputError
-from imunoise.nav import earth
+from imunoise.geo import earth
+from imunoise.noise import models
 from imunoise.simulate import static
+from imunoise.specs import sources
 
 
 def _quiet() -> models.NoiseModel:
@@ -172,7 +174,7 @@ def test_cli_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[s
 
 
 def test_parse_duration() -> None:
-    from imunoise.cli_simulate import parse_duration
+    from imunoise.cli.simulate import parse_duration
 
     assert parse_duration("6h") == 21600.0
     assert parse_duration("30 min") == 1800.0

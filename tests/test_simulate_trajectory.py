@@ -18,8 +18,8 @@ import pytest
 
 from imunoise.constants import DEG, OMEGA_EARTH
 from imunoise.errors import InputError
-from imunoise.nav import earth
-from imunoise.simulate import _tricycle
+from imunoise.geo import earth
+from imunoise.simulate import tricycle as _tricycle
 from imunoise.simulate.reference import integrate_strapdown
 from imunoise.simulate.trajectory import Scenario, Segment, Truth, Vehicle, simulate_trajectory
 

@@ -10,10 +10,13 @@ import numpy as np
 import pytest
 import yaml
 
-from imunoise import analysis, exports, process_noise, recording, sources
-from imunoise.cli import main
+from imunoise import exports, recording
+from imunoise import pipeline as analysis
+from imunoise.cli.main import main
 from imunoise.constants import DEG, HOUR, MICRO_G, MILLI_G
 from imunoise.errors import InputError
+from imunoise.nav import error_model as process_noise
+from imunoise.specs import sources
 
 SPEC = {
     "name": "test imu",

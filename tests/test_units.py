@@ -1,4 +1,5 @@
-"""imunoise.units: datasheet strings → SI, checked against hand computations (seed digest §1.3)."""
+"""imunoise.specs.units: datasheet strings → SI, checked against hand computations (seed digest
+§1.3)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from imunoise import units
 from imunoise.constants import (
     DEG,
     DEG_PER_HOUR,
@@ -21,7 +21,8 @@ from imunoise.constants import (
     STANDARD_GRAVITY,
 )
 from imunoise.errors import ImunoiseError, InputError
-from imunoise.units import KINDS, UnitError, alternatives, format_value, from_si, parse, to_si
+from imunoise.specs import units
+from imunoise.specs.units import KINDS, UnitError, alternatives, format_value, from_si, parse, to_si
 
 SQRT_H = math.sqrt(HOUR)  # √h = 60 √s; 1/√Hz = √s
 

@@ -1,1 +1,1 @@
-"""Navigation: geodesy (:mod:`imunoise.nav.earth`), time, attitude, mechanization and the filter."""
+"""Navigation: geodesy (:mod:`imunoise.geo.earth`), time, attitude, mechanization and the filter."""

@@ -1,4 +1,5 @@
-"""Navigation configuration files (TOML) → :class:`~imunoise.nav.ekf.NavConfig` + InitialState.
+"""Navigation configuration files (TOML) → :class:`~imunoise.nav.filter.ekf.NavConfig` +
+InitialState.
 
 :func:`load_config` reads a nav TOML file, :func:`parse_config` an already parsed document;
 :func:`config_from_drive_json` / :func:`config_from_drive` build the vehicle geometry (lever
@@ -8,7 +9,7 @@ TOML can then override any field (``load_config(path, base=config_from_drive_jso
 
 Schema
 ------
-Every key is optional (the :class:`~imunoise.nav.ekf.NavConfig` default applies). Units are
+Every key is optional (the :class:`~imunoise.nav.filter.ekf.NavConfig` default applies). Units are
 part of the key names, as in the scenario files (``_m``, ``_mps``, ``_deg``, ``_s``, ``_hz``);
 lever arms are in the INPUT body frame (``body_frame``; the simulator's is ``"flu"``: x
 forward, y left, z up) and are measured from the IMU point. Numbers are TOML integers or
@@ -105,7 +106,7 @@ import numpy as np
 
 from imunoise.constants import DEG
 from imunoise.errors import InputError
-from imunoise.nav.ekf import BODY_FRAMES, WHEEL_CONFIGS, InitialState, NavConfig
+from imunoise.nav.filter.ekf import BODY_FRAMES, WHEEL_CONFIGS, InitialState, NavConfig
 
 __all__ = ["ConfigError", "config_from_drive", "config_from_drive_json", "load_config",
            "loads_config", "parse_config", "wheel_lever_arms"]

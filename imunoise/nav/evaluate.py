@@ -1,15 +1,15 @@
 """Filter output against the truth: errors, NEES, and their summary statistics (pure).
 
-:func:`compare` evaluates a :class:`~imunoise.nav.ekf.NavResult` against a
+:func:`compare` evaluates a :class:`~imunoise.nav.filter.ekf.NavResult` against a
 :class:`~imunoise.nav.io.TruthTable` at the result's epochs; :func:`summarize` reduces the
 errors to the numbers ``imunoise navigate --truth`` prints; :func:`nees_band` is the two-sided
 χ² band of an average NEES.
 
 Errors are estimate − truth: position in NED metres (exact, through ECEF,
-:func:`imunoise.nav.earth.lla_to_ned` at the true position), NED velocity, roll/pitch/yaw
+:func:`imunoise.geo.earth.lla_to_ned` at the true position), NED velocity, roll/pitch/yaw
 differences (NED/FRD, wrapped to (−π, π]) and the attitude error rotation vector δψ of
 ``Ĉ Cᵀ`` (the filter's φ-angle error, whose covariance is ``NavResult.P_att``). NEES are
-:func:`imunoise.nav.ekf.nees` (χ²₃ for a consistent filter). Epochs before the heading is
+:func:`imunoise.nav.filter.ekf.nees` (χ²₃ for a consistent filter). Epochs before the heading is
 initialised (``NavResult.heading_valid`` False: the heading row of P is held at zero and the
 NED velocity is not yet meaningful) are flagged invalid and left out of the statistics.
 """
@@ -24,7 +24,7 @@ import numpy as np
 from scipy.stats import chi2
 
 from imunoise.errors import InputError
-from imunoise.nav import attitude, earth
+from imunoise.geo import attitude, earth
 
 __all__ = ["ErrorSummary", "TrajectoryErrors", "compare", "nees_band", "summarize"]
 
@@ -90,7 +90,7 @@ def compare(result: Any, truth: Any) -> TrajectoryErrors:
     The truth is taken at the result's epochs (:meth:`TruthTable.at`: exact rows or linear
     interpolation).
     """
-    from imunoise.nav.ekf import NavResult
+    from imunoise.nav.filter.ekf import NavResult
     from imunoise.nav.io import TruthTable
 
     if not isinstance(result, NavResult):
@@ -116,7 +116,7 @@ def compare(result: Any, truth: Any) -> TrajectoryErrors:
 def _nees(e: np.ndarray, P: Any) -> np.ndarray:
     """``eᵀ P⁻¹ e`` per epoch, (N,), batched; NaN where P is not positive definite.
 
-    The same numbers as :func:`imunoise.nav.ekf.nees` (which loops over the epochs), with the
+    The same numbers as :func:`imunoise.nav.filter.ekf.nees` (which loops over the epochs), with the
     same errors: δr NED through ECEF, δv, and δψ = rotation vector of Ĉ Cᵀ.
     """
     p = np.asarray(P, dtype=np.float64)

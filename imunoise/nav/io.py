@@ -1,8 +1,9 @@
 """Navigation file edges: IMU / GNSS / wheel-speed / truth readers and the trajectory writer.
 
 This is an edge module (it reads and writes files); everything else in :mod:`imunoise.nav`
-works on the in-memory inputs it returns (:class:`~imunoise.nav.ekf.ImuInput`,
-:class:`~imunoise.nav.ekf.GnssInput`, :class:`~imunoise.nav.ekf.WheelInput`, :class:`TruthTable`).
+works on the in-memory inputs it returns (:class:`~imunoise.nav.filter.ekf.ImuInput`,
+:class:`~imunoise.nav.filter.ekf.GnssInput`, :class:`~imunoise.nav.filter.ekf.WheelInput`,
+:class:`TruthTable`).
 The readers take exactly the files :func:`imunoise.simulate.drive.write_drive` writes, and any
 user file in the same form.
 
@@ -13,10 +14,10 @@ starts a comment line (or a trailing comment); then ONE header line of ``name [u
 (unit in brackets or parentheses), then the data. Column names are matched case-insensitively;
 columns in any order; extra columns are ignored. Every value column needs a unit (in the header,
 or given with ``units={name: unit}`` where a reader accepts it) and is converted to SI through
-:mod:`imunoise.units` (``deg/s``, ``dps``, ``deg/h``, ``g``, ``mg``, ``deg``, ``mrad``,
+:mod:`imunoise.specs.units` (``deg/s``, ``dps``, ``deg/h``, ``g``, ``mg``, ``deg``, ``mrad``,
 ``km/h`` ... are understood; a unit of the wrong dimension is an error). Time is in s (``ms``,
 ``us``, ``ns`` accepted), on one common time base across the files (not re-zeroed), strictly
-increasing. Errors are :class:`~imunoise.nav._table.NavFileError` (an
+increasing. Errors are :class:`~imunoise.nav.table.NavFileError` (an
 :class:`~imunoise.errors.InputError`) naming the file, the 1-based line (counting comments) and
 the column: a missing column, a missing or wrong unit, a non-number, NaN/inf, a time that does
 not increase, an impossible value.
@@ -46,7 +47,8 @@ not increase, an impossible value.
 ``traj.csv`` (:func:`write_trajectory`, :data:`TRAJ_COLUMNS`)
     See :func:`write_trajectory`.
 
-In memory: :func:`truth_from_drive` gives the :class:`TruthTable` of a simulated
+In memory: :func:`imunoise.simulate.to_nav.truth_from_drive` gives the :class:`TruthTable` of a
+simulated
 :class:`~imunoise.simulate.drive.Drive` without a file; :func:`wheels_present` names the
 measured wheels of a ``WheelInput.speed`` array.
 """
@@ -64,13 +66,12 @@ from typing import Any
 import numpy as np
 
 from imunoise.errors import InputError
-from imunoise.nav import attitude, earth
-from imunoise.nav._table import Column, NavFileError, Table, header_names, read_table
-from imunoise.nav.drive_inputs import DriveInputs, inputs_from_drive
+from imunoise.geo import attitude, earth
+from imunoise.nav.table import Column, NavFileError, Table, header_names, read_table
 
-__all__ = ["TRAJ_COLUMNS", "TRAJ_ERROR_COLUMNS", "WHEEL_COLUMNS", "DriveInputs", "NavFileError",
-           "TruthTable", "inputs_from_drive", "read_gnss", "read_imu", "read_truth",
-           "read_wheels", "truth_from_drive", "wheels_present", "write_trajectory"]
+__all__ = ["TRAJ_COLUMNS", "TRAJ_ERROR_COLUMNS", "WHEEL_COLUMNS", "NavFileError", "TruthTable",
+           "read_gnss", "read_imu", "read_truth", "read_wheels", "wheels_present",
+           "write_trajectory"]
 
 _AX = ("x", "y", "z")
 _RATE_COLS = (*(f"gyro_{a}" for a in _AX), *(f"accel_{a}" for a in _AX))
@@ -91,7 +92,8 @@ def _ro(*arrays: np.ndarray | None) -> None:
 
 def read_imu(path: str | os.PathLike[str], *, kind: str | None = None,
              units: Mapping[str, str] | None = None) -> Any:
-    """Read an IMU file (see the module docstring) into an :class:`~imunoise.nav.ekf.ImuInput`.
+    """Read an IMU file (see the module docstring) into an
+    :class:`~imunoise.nav.filter.ekf.ImuInput`.
 
     Parameters
     ----------
@@ -115,7 +117,7 @@ def read_imu(path: str | os.PathLike[str], *, kind: str | None = None,
     NavFileError
         See the module docstring; also fewer than 2 samples.
     """
-    from imunoise.nav.ekf import ImuInput
+    from imunoise.nav.filter.ekf import ImuInput
 
     if kind not in (None, "rate", "increment"):
         raise InputError(f"kind: expected 'rate', 'increment' or None, got {kind!r}")
@@ -162,7 +164,8 @@ def _positive(t: Table, names: tuple[str, ...]) -> None:
 
 
 def read_gnss(path: str | os.PathLike[str]) -> Any:
-    """Read a GNSS fix file (see the module docstring) into a :class:`~imunoise.nav.ekf.GnssInput`.
+    """Read a GNSS fix file (see the module docstring) into a
+    :class:`~imunoise.nav.filter.ekf.GnssInput`.
 
     Returns
     -------
@@ -176,7 +179,7 @@ def read_gnss(path: str | os.PathLike[str]) -> Any:
         See the module docstring; also |lat| > 90°, a 1-σ ≤ 0, and an incomplete velocity
         group (some of ``v_e, v_n, v_u, sigma_ve, sigma_vn, sigma_vu`` but not all).
     """
-    from imunoise.nav.ekf import GnssInput
+    from imunoise.nav.filter.ekf import GnssInput
 
     cols = [*_GNSS_POS, *(Column(n, "speed", required=False) for n in _GNSS_VEL)]
     t = read_table(path, cols)
@@ -206,7 +209,8 @@ def read_gnss(path: str | os.PathLike[str]) -> Any:
 # --------------------------------------------------------------------------------- wheels
 
 def read_wheels(path: str | os.PathLike[str]) -> Any:
-    """Read a wheel-speed file (module docstring) into a :class:`~imunoise.nav.ekf.WheelInput`.
+    """Read a wheel-speed file (module docstring) into a
+    :class:`~imunoise.nav.filter.ekf.WheelInput`.
 
     Returns
     -------
@@ -219,7 +223,7 @@ def read_wheels(path: str | os.PathLike[str]) -> Any:
     NavFileError
         See the module docstring; also a file with none of the four wheel columns.
     """
-    from imunoise.nav.ekf import WheelInput
+    from imunoise.nav.filter.ekf import WheelInput
 
     cols = [Column("time", "time"), *(Column(n, "speed", required=False) for n in WHEEL_COLUMNS),
             Column("steer", "angle", required=False)]
@@ -265,7 +269,7 @@ class TruthTable:
         The same velocity in NED, m/s.
     rpy_ned : ndarray, (N, 3)
         Roll, pitch, yaw of the FRD body w.r.t. local NED (``Rz Ry Rx``), rad (the filter's
-        output convention; :func:`imunoise.nav.attitude.rpy_enu_flu_to_ned_frd`).
+        output convention; :func:`imunoise.geo.attitude.rpy_enu_flu_to_ned_frd`).
     p_enu : ndarray (N, 3) or None
         Position of P in frame 0 (ENU at the scenario origin), m, when in the file.
     origin_lla : ndarray (3,) or None
@@ -394,19 +398,6 @@ def read_truth(path: str | os.PathLike[str]) -> TruthTable:
                       c.get("steer"), t.label)
 
 
-def truth_from_drive(drive: Any) -> TruthTable:
-    """A :class:`TruthTable` of an in-memory :class:`~imunoise.simulate.drive.Drive` (no file)."""
-    tr = drive.truth
-    lla = np.array(tr.lla, dtype=np.float64)
-    v_enu = np.array(tr.v_enu_local, dtype=np.float64)
-    rpy_enu = np.array(tr.rpy, dtype=np.float64)
-    p_enu = np.array(tr.p_enu, dtype=np.float64)
-    origin = np.array(drive.config.scenario.origin_lla, dtype=np.float64)
-    return TruthTable(np.array(tr.time, dtype=np.float64), lla, v_enu, rpy_enu,
-                      v_enu @ _T_NE.T, attitude.rpy_enu_flu_to_ned_frd(rpy_enu), p_enu, origin,
-                      np.array(tr.speed, dtype=np.float64),
-                      np.array(tr.steer, dtype=np.float64), f"drive {drive.config.name}")
-
 
 # ---------------------------------------------------------------------------- trajectory
 
@@ -478,8 +469,8 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
         The written file.
     """
     from imunoise.nav import evaluate
-    from imunoise.nav.ekf import NavResult
-    from imunoise.simulate import _csv
+    from imunoise.nav.filter.ekf import NavResult
+    from imunoise.recording import writer as _csv
 
     if not isinstance(result, NavResult):
         raise InputError(f"result: expected a NavResult, got {type(result).__name__}")

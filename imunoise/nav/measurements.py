@@ -1,10 +1,10 @@
 """Measurement models of the navigation filter and its error-state layout (Python side).
 
-The filter (:mod:`imunoise.nav.ekf`) runs its measurement models compiled (:mod:`._meas`);
+The filter (:mod:`imunoise.nav.filter.ekf`) runs its measurement models compiled (:mod:`._meas`);
 this module exposes the same kernels on ordinary arrays, for tests and for anyone who wants to
 evaluate a prediction or a Jacobian, plus the state layout shared by both.
 
-Frames and error conventions (those of :mod:`imunoise.process_noise`): navigation frame NED,
+Frames and error conventions (those of :mod:`imunoise.nav.error_model`): navigation frame NED,
 body FRD; errors are estimated − true (δr in NED metres, δv, the φ-angle δψ with
 ``Ĉ_nb = (I + [δψ×]) C_nb``); accel/gyro error states are residual errors of the corrected
 measurements (``ω̂_ib = ω_ib + δb_g + diag(ω_ib)δs_g + Σδgm``); the wheel tyre-radius scale
@@ -36,9 +36,9 @@ import numpy as np
 
 from imunoise.constants import OMEGA_EARTH
 from imunoise.errors import InputError
-from imunoise.models import NoiseModel
-from imunoise.nav import _meas
-from imunoise.process_noise import _structure
+from imunoise.nav.error_model import _structure
+from imunoise.nav.filter import kernels as _meas
+from imunoise.noise.models import NoiseModel
 
 __all__ = ["WHEEL_NAMES", "WHEEL_SCALE_MODES", "NavState", "StateLayout", "ackermann_angles",
            "gnss_position", "gnss_velocity", "inject", "nhc", "state_layout", "wheel_direction",
@@ -63,7 +63,7 @@ class StateLayout:
     Attributes
     ----------
     layout : str
-        ``"ins15"`` or ``"ins21"`` (core of :mod:`imunoise.process_noise`).
+        ``"ins15"`` or ``"ins21"`` (core of :mod:`imunoise.nav.error_model`).
     states : tuple of str
         Names of the n states (process_noise names, then ``eps_fl`` ... or ``eps_wheels``,
         then ``eg_n``, ``eg_e``, ``eg_d`` with GNSS error states).
@@ -140,7 +140,7 @@ def state_layout(model: NoiseModel, layout: str = "ins15", sample_rate: float | 
     sample_rate : float, optional
         IMU rate, Hz (quantization as white noise).
     ramp : {"error", "ignore"}
-        Ramp terms (see :meth:`imunoise.models.AxisNoise.filter_terms`).
+        Ramp terms (see :meth:`imunoise.noise.models.AxisNoise.filter_terms`).
     wheel_scale : {"none", "per_wheel", "common"}
         Tyre-radius scale states appended after the process_noise states.
     wheels : tuple of str

@@ -1,15 +1,17 @@
 """Strapdown INS mechanization in the local-level NED frame (pure inertial navigation).
 
-Conventions (as :mod:`imunoise.process_noise`): navigation frame n = North-East-Down at the
+Conventions (as :mod:`imunoise.nav.error_model`): navigation frame n = North-East-Down at the
 current position; body frame b = x forward, y right, z down (FRD); ``C_nb`` maps body vectors to
 NED and ``q_nb`` is its scalar-first Hamilton quaternion; ``rpy`` = (roll, pitch, yaw) with
 ``C_nb = Rz(yaw) Ry(pitch) Rx(roll)`` (seed digest §2, here in NED/FRD: yaw clockwise from
 North); velocity w.r.t. the Earth in NED; position geodetic ``[lat rad, lon rad, h m]`` (WGS84).
 Increment row k is the integral over (t_{k−1}, t_k] of ω_ib_b (``dtheta_b``, rad) and of the
 specific force f_b (``dv_b``, m/s), body FRD. The simulator (:mod:`imunoise.simulate`) works in
-ENU / body FLU: :func:`frd_from_flu` and :func:`initial_from_truth` convert.
+ENU / body FLU: :func:`frd_from_flu` converts (and
+:func:`imunoise.simulate.to_nav.initial_from_truth` for a simulated truth).
 
-Algorithm of one step (:func:`imunoise.nav._mech.mech_step`; Savage 1998, "Strapdown inertial
+Algorithm of one step (:func:`imunoise.nav.mechanization.mech_step`; Savage 1998, "Strapdown
+inertial
 navigation integration algorithm design", JGCD 21(1) 19-28 and 21(2) 208-221; Groves 2013 §5.4
 -5.5; seed digest §3 for the equations of motion), from the increments α, υ of the interval
 and α_p, υ_p of the previous one:
@@ -53,20 +55,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from imunoise.errors import InputError
-from imunoise.nav import _mech, attitude
-from imunoise.nav._validate import shaped as _array
-
-if TYPE_CHECKING:
-    from imunoise.simulate.trajectory import Truth
+from imunoise.geo import attitude
+from imunoise.nav import mechanization as _mech
+from imunoise.validate import shaped as _array
 
 __all__ = ["Increments", "NavState", "Trajectory", "frd_from_flu", "from_rates",
-           "initial_from_truth", "integrate"]
+           "integrate"]
 
 Array = np.ndarray
 _ORTHO_TOL = 1e-9  # orthonormality tolerance of a given C_nb
@@ -237,26 +237,12 @@ def from_rates(gyro_b: ArrayLike, accel_b: ArrayLike, dt: ArrayLike) -> Incremen
 def frd_from_flu(x_flu: ArrayLike) -> Array:
     """Body FLU (x forward, y left, z up) vectors, (N, 3) or (3,), → FRD: (x, −y, −z).
 
-    ``x_frd = C_FRD_FLU x_flu`` (:data:`imunoise.nav.attitude.C_FRD_FLU`), e.g. for the
+    ``x_frd = C_FRD_FLU x_flu`` (:data:`imunoise.geo.attitude.C_FRD_FLU`), e.g. for the
     simulator's ``delta_theta_b``, ``delta_v_b``, ``omega_ib_b``, ``f_b``.
     """
     x = _array("x_flu", x_flu, (-1, 3)) if np.ndim(x_flu) == 2 else _array("x_flu", x_flu, (3,))
     return np.asarray(x @ attitude.C_FRD_FLU.T)
 
-
-def initial_from_truth(truth: Truth, k: int = 0) -> NavState:
-    """NED/FRD :class:`NavState` of a simulated drive (:class:`~imunoise.simulate.trajectory.
-    Truth`) at epoch k.
-
-    Uses the true geodetic position ``truth.lla[k]``, the velocity in the *local* ENU frame at P
-    ``truth.v_enu_local[k]`` → NED, and ``truth.C_nb[k]`` (body FLU → local ENU at P):
-    ``C_nb(NED ← FRD) = C_NED_ENU · C_nb · C_FRD_FLUᵀ``.
-    """
-    if isinstance(k, bool) or not isinstance(k, int | np.integer) or not 0 <= k < truth.n:
-        raise InputError(f"k: expected an epoch index in [0, {truth.n - 1}], got {k!r}")
-    C = attitude.enu_flu_to_ned_frd(truth.C_nb[k])
-    return NavState(float(truth.time[k]), truth.lla[k],
-                    attitude.C_NED_ENU @ truth.v_enu_local[k], C)
 
 
 def integrate(time: ArrayLike, dtheta_b: ArrayLike, dv_b: ArrayLike, initial: NavState, *,

@@ -51,10 +51,12 @@ from typing import Any
 
 import numpy as np
 
-from imunoise import __version__, models
+from imunoise import __version__
 from imunoise.errors import InputError
-from imunoise.simulate import _csv, sensors
-from imunoise.simulate._sensor_options import check_bool, check_number
+from imunoise.noise import models
+from imunoise.recording import writer as _csv
+from imunoise.simulate import sensors
+from imunoise.simulate.options import check_bool, check_number
 from imunoise.simulate.scenario import DriveConfig
 from imunoise.simulate.trajectory import Truth, simulate_trajectory
 
@@ -186,7 +188,7 @@ def load_noise_model(name_or_path: str | os.PathLike[str]) -> models.NoiseModel:
     A ``.json`` path is an ``imunoise analyze --json`` document; a ``.toml`` path a datasheet
     (it has a ``[datasheet]`` table) or a noise spec; anything else a bundled datasheet name.
     """
-    from imunoise import sources
+    from imunoise.specs import sources
 
     p = Path(name_or_path)
     text = str(name_or_path)
@@ -347,7 +349,7 @@ def write_drive(drive: Drive, out_dir: str | os.PathLike[str], *,
         Significant digits of the values (1-15; lat/lon in degrees get at least
         :data:`ANGLE_DIGITS` = 14), or None for the shortest round-trip decimal of each float64
         (lossless, ≈ 7x slower). The default 12 rounds by ≤ 5e-12 relative (+1 unit of the last
-        digit in ~1e-4 of the values, see :mod:`imunoise.simulate._csv`): 5e-11 m/s² on a
+        digit in ~1e-4 of the values, see :mod:`imunoise.recording.writer`): 5e-11 m/s² on a
         9.8 m/s² specific force and 4e-16 rad/s on the 7.3e-5 rad/s Earth rate, at least six
         orders of magnitude below the white noise of a navigation-grade IMU per 200 Hz sample
         (≈ 1e-5 rad/s, ≥ 1e-4 m/s²); 5e-8 m on positions up to 10 km; times as the exact

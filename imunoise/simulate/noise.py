@@ -5,11 +5,12 @@ Conventions
 * A sample k of a rate sensor is the **average** of the continuous signal over its interval
   [k τ_s, (k+1) τ_s), τ_s = 1/rate_hz (seed digest eq. 122). Every term is generated in this
   averaged form exactly where a closed form exists (white, random walk, Gauss-Markov, ramp), so
-  the Allan variance of the samples equals the :class:`~imunoise.models.AxisNoise` table exactly
+  the Allan variance of the samples equals the :class:`~imunoise.noise.models.AxisNoise` table
+  exactly
   at τ = m τ_s. Flicker is the discrete Kasdin–Walter sequence (no closed averaged form); its
   exact AVAR is :func:`flicker_avar` (→ the IEEE floor (2 ln2/π)B² as m grows).
-* Units and parameters are those of :class:`~imunoise.models.AxisNoise` (rad/s for a gyro,
-  m/s² for an accelerometer); PSDs are two-sided (:mod:`imunoise.models`).
+* Units and parameters are those of :class:`~imunoise.noise.models.AxisNoise` (rad/s for a gyro,
+  m/s² for an accelerometer); PSDs are two-sided (:mod:`imunoise.noise.models`).
 * Randomness only through an explicit :class:`numpy.random.Generator`; a zero coefficient gives
   zeros and draws nothing.
 
@@ -17,7 +18,7 @@ Terms (1-D output, shape (n,))
 ------------------------------
 * :func:`white` — σ = N·√rate_hz (seed digest §1.3: σ² = N²/Δt, the classic trap).
 * :func:`flicker` — true 1/f noise (Kasdin 1995, fractional-difference filter, α = 1) with
-  innovation variance B² (derivation in :mod:`imunoise.simulate._flicker`); exact zero-padded
+  innovation variance B² (derivation in :mod:`imunoise.simulate.flicker`); exact zero-padded
   FFT convolution in memory. :class:`NoiseGenerator` streams it with bounded memory.
 * :func:`random_walk` — averaged Wiener process of intensity K² starting at 0: per interval the
   end-point increment Δ and the interval average ā of b(t) − b(t_k) are jointly Gaussian with
@@ -42,10 +43,11 @@ from typing import Any, Literal
 import numpy as np
 
 from imunoise.errors import InputError
-from imunoise.gauss_markov import GaussMarkov, _check_float, _check_taus
-from imunoise.models import AxisNoise
-from imunoise.simulate import _flicker
-from imunoise.simulate._flicker import GaussMarkovStep, gauss_markov_discrete
+from imunoise.noise.gauss_markov import GaussMarkov
+from imunoise.noise.models import AxisNoise
+from imunoise.simulate import flicker as _flicker
+from imunoise.simulate.flicker import GaussMarkovStep, gauss_markov_discrete
+from imunoise.validate import check_float, check_taus
 
 __all__ = [
     "BIAS_INSTABILITY_MODES", "GaussMarkovStep", "NoiseGenerator", "Quantizer", "flicker",
@@ -68,7 +70,7 @@ def _count(name: str, n: Any) -> int:
 
 
 def _rate(rate_hz: Any) -> float:
-    return _check_float("rate_hz", rate_hz, positive=True)
+    return check_float("rate_hz", rate_hz, positive=True)
 
 
 def _gen(rng: Any) -> np.random.Generator:
@@ -112,7 +114,7 @@ def white(n: int, rate_hz: float, density: float, rng: np.random.Generator) -> n
     rng : numpy.random.Generator
         Random source.
     """
-    n, rate, nd = _count("n", n), _rate(rate_hz), _check_float("density", density)
+    n, rate, nd = _count("n", n), _rate(rate_hz), check_float("density", density)
     if nd == 0.0:
         return np.zeros(n)
     return _flicker.WhiteStream(nd * math.sqrt(rate), _gen(rng)).next(n)
@@ -139,7 +141,7 @@ def flicker(n: int, rate_hz: float, coefficient: float, rng: np.random.Generator
         Random source.
     """
     n, _ = _count("n", n), _rate(rate_hz)
-    b = _check_float("coefficient", coefficient)
+    b = check_float("coefficient", coefficient)
     if b == 0.0:
         return np.zeros(n)
     out: np.ndarray = b * _flicker.flicker_fft(_gen(rng).standard_normal(n))
@@ -152,7 +154,7 @@ def flicker_avar(taus: Any, rate_hz: float, coefficient: float) -> np.ndarray:
     ``AVAR(m) = (2B²/(π m²)) ∫₀^(π/2) sin⁴(mu)/sin³(u) du``: the discrete PSD
     B²τ_s/(2 sin(πfτ_s)) integrated against the Allan transfer function
     4 sin⁴(πfmτ_s)/(m² sin²(πfτ_s)), in closed form (module docstring of
-    :mod:`imunoise.simulate._flicker`); the stationary limit (the effect of the empty history is
+    :mod:`imunoise.simulate.flicker`); the stationary limit (the effect of the empty history is
     O(m/N) in an N-sample record). It exceeds the floor (2 ln2/π)B² by 44.3 % at m = 1, 15.4 %
     at m = 2, 5.0 % at m = 4, 1.05 % at m = 10 and 0.017 % at m = 100.
 
@@ -166,8 +168,8 @@ def flicker_avar(taus: Any, rate_hz: float, coefficient: float) -> np.ndarray:
         B, unit.
     """
     rate = _rate(rate_hz)
-    b = _check_float("coefficient", coefficient)
-    t = _check_taus(taus)
+    b = check_float("coefficient", coefficient)
+    t = check_taus(taus)
     m = np.round(t * rate)
     if np.any(m < 1) or np.any(np.abs(t * rate - m) > 1e-6 * m):
         raise InputError(f"taus: every τ must be a whole number >= 1 of sample intervals "
@@ -194,7 +196,7 @@ def random_walk(n: int, rate_hz: float, coefficient: float,
     rng : numpy.random.Generator
         Random source (two normals per sample).
     """
-    n, rate, k = _count("n", n), _rate(rate_hz), _check_float("coefficient", coefficient)
+    n, rate, k = _count("n", n), _rate(rate_hz), check_float("coefficient", coefficient)
     if k == 0.0:
         return np.zeros(n)
     return _flicker.RandomWalkStream(k, 1.0 / rate, _gen(rng)).next(n)
@@ -205,7 +207,7 @@ def gauss_markov(n: int, rate_hz: float, sigma: float, tau_c: float,
     """Averaged first-order Gauss-Markov noise (form 2, eq. 114), stationary start, unit, (n,).
 
     x_0 ~ N(0, σ²) (one draw), then the exact recursion of :func:`gauss_markov_discrete`
-    (two normals per sample). AVAR = the GM formula of :mod:`imunoise.models` exactly.
+    (two normals per sample). AVAR = the GM formula of :mod:`imunoise.noise.models` exactly.
 
     Parameters
     ----------
@@ -221,7 +223,7 @@ def gauss_markov(n: int, rate_hz: float, sigma: float, tau_c: float,
         Random source.
     """
     n, rate = _count("n", n), _rate(rate_hz)
-    gm = GaussMarkov(_check_float("sigma", sigma), _check_float("tau_c", tau_c, positive=True))
+    gm = GaussMarkov(check_float("sigma", sigma), check_float("tau_c", tau_c, positive=True))
     if gm.sigma == 0.0:
         return np.zeros(n)
     return _flicker.GaussMarkovStream(gm, 1.0 / rate, _gen(rng)).next(n)
@@ -483,7 +485,7 @@ class NoiseGenerator:
         The :meth:`AxisNoise.avar` table of :attr:`simulated_axes` with the flicker floor
         replaced by the exact :func:`flicker_avar` (the ramp as R²τ²/2; turn-on bias: none).
         """
-        t = _check_taus(taus)
+        t = check_taus(taus)
         out = np.empty((t.size, self.n_channels))
         for j, a in enumerate(self.simulated_axes):
             c = a.term_avar(t)

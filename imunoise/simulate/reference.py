@@ -15,7 +15,7 @@ Method (4th order globally)
 * The ECEF mechanization ``ṙ = v``, ``v̇ = C_eb f − 2 ω_ie × v + g(r)``,
   ``Ċ_eb = C_eb [ω×] − [ω_ie×] C_eb`` (eq. 181 without biases and noise; g is normal gravity,
   gravitation + centrifugal, along minus the ellipsoid normal as
-  :func:`imunoise.nav.earth.gravity_ecef`) is integrated with classical RK4, ``substeps``
+  :func:`imunoise.geo.earth.gravity_ecef`) is integrated with classical RK4, ``substeps``
   steps per IMU interval, the attitude as a unit quaternion renormalized after each step.
   Local error O(h⁵), global error O(τ_s⁴).
 
@@ -33,8 +33,8 @@ from numba import njit
 
 from imunoise.constants import OMEGA_EARTH
 from imunoise.errors import InputError
-from imunoise.nav._validate import shaped as _array
-from imunoise.simulate._tricycle import gravity_ecef_nb
+from imunoise.simulate.tricycle import gravity_ecef_nb
+from imunoise.validate import shaped as _array
 
 __all__ = ["StrapdownResult", "integrate_strapdown"]
 

@@ -103,7 +103,7 @@ from typing import Any, NoReturn
 
 from imunoise.constants import DEG, STANDARD_GRAVITY
 from imunoise.errors import InputError
-from imunoise.simulate._sensor_options import (
+from imunoise.simulate.options import (
     BIAS_INSTABILITY_MODES,
     IMU_OUTPUTS,
     GnssOptions,
@@ -376,7 +376,7 @@ def _noise(rd: _Reader, doc: Mapping[str, Any], base: Path | None) -> str | None
         if not p.is_absolute() and base is not None:
             p = base / p
         return str(p)
-    from imunoise import datasheet
+    from imunoise.specs import datasheet
 
     names = datasheet.names()
     if v.strip().lower() not in names:

@@ -25,7 +25,7 @@ GNSS (:func:`gnss_from_truth`)
     moves with ``v_A = v_P + C_0b (ω_0b_b × r_b)`` (ω_0b_b: the body rate relative to the
     Earth-fixed frame 0, i.e. ω_eb_b), expressed in the local ENU frame at the antenna. Errors are
     drawn in that local ENU frame (m) and added in ECEF (``r_e + C_e_enu n``), so the
-    conversion to lat/lon/h uses the exact radii through :func:`~imunoise.nav.earth.ecef_to_lla`.
+    conversion to lat/lon/h uses the exact radii through :func:`~imunoise.geo.earth.ecef_to_lla`.
 
 Wheels (:func:`wheels_from_truth`)
     A wheel speed sample is the average wheel-centre speed over its interval (t_{j−1}, t_j],
@@ -49,11 +49,11 @@ from typing import Any, Literal, Protocol
 import numpy as np
 from scipy.signal import lfilter
 
-from imunoise import models
 from imunoise.errors import InputError
-from imunoise.nav import earth
+from imunoise.geo import earth
+from imunoise.noise import models
 from imunoise.simulate import noise as _noise
-from imunoise.simulate._sensor_options import (
+from imunoise.simulate.options import (
     WHEEL_NAMES,
     GnssOptions,
     ImuOptions,

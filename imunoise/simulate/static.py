@@ -9,7 +9,7 @@ The sensor sits still at a given latitude and height with a given attitude. Its 
 
 * accelerometers: the specific force of a body at rest, ``f_b = C_bn · [0, 0, g]`` (ENU; the
   specific force points up, seed digest §3, eq. 22 with r̈ = 0), g = normal gravity
-  (Somigliana, :func:`imunoise.nav.earth.normal_gravity`);
+  (Somigliana, :func:`imunoise.geo.earth.normal_gravity`);
 * gyros: the Earth rate ``ω_ib_b = C_bn · ω_ie_n`` (optional), ω_ie_n = [0, Ω cos L, Ω sin L].
 
 ``C_nb = Rz(yaw) Ry(pitch) Rx(roll)`` (notes eqs. 2-4) maps the body frame (x forward, y left,
@@ -41,12 +41,12 @@ from typing import IO, Any, Literal
 
 import numpy as np
 
-from imunoise import models
 from imunoise.constants import DEG
 from imunoise.errors import InputError
-from imunoise.nav import earth
+from imunoise.geo import earth
+from imunoise.noise import models
 from imunoise.recording import Recording
-from imunoise.simulate import _csv
+from imunoise.recording import writer as _csv
 from imunoise.simulate.noise import NoiseGenerator, Quantizer, round_to_lsb
 
 __all__ = [
@@ -294,7 +294,7 @@ def simulate_static(model: models.NoiseModel | str, duration_s: float, rate_hz: 
     ----------
     model : NoiseModel or str
         The error model, or a datasheet name / TOML path (read by
-        :func:`imunoise.sources.from_datasheet`).
+        :func:`imunoise.specs.sources.from_datasheet`).
     duration_s : float
         Length, s.
     rate_hz : float
@@ -326,7 +326,7 @@ def simulate_static(model: models.NoiseModel | str, duration_s: float, rate_hz: 
 
 def _model(model: models.NoiseModel | str) -> models.NoiseModel:
     if isinstance(model, str):
-        from imunoise import sources
+        from imunoise.specs import sources
 
         return sources.from_datasheet(model)
     if not isinstance(model, models.NoiseModel):
@@ -419,7 +419,7 @@ def write_static(out: str | os.PathLike[str], stream: StaticStream,
     out : path
         ``.csv`` / ``.txt`` (comma separated, ``#`` comment lines with ``note``, a header
         ``time [s],gyro_x [rad/s],...,accel_z [m/s^2]``, 12 significant digits, see
-        :mod:`imunoise.simulate._csv`), the same
+        :mod:`imunoise.recording.writer`), the same
         gzip-compressed (``.csv.gz``), or ``.npy`` (a structured array whose field names carry
         the units, float64, lossless).
     stream : StaticStream

@@ -44,7 +44,7 @@ Model (state: x_F, y_F, ψ, v_S, θ_S, h, φ, φ̇, θ, θ̇)
   ``f_b = C_0bᵀ [r̈_P + 2 ω_ie × ṙ_P − g_0(r_P)]`` and ``ω_ib_b = C_0bᵀ (ω_0b + ω_ie)``, with
   ``ω_ie = earth_rate_enu(lat0)`` (zero in both when ``earth_rotation=False``; gravity is kept)
   and ``g_0`` the normal-gravity vector (gravitation + centrifugal,
-  :func:`imunoise.nav.earth.gravity_ecef`) at P's true geodetic position, rotated into frame 0.
+  :func:`imunoise.geo.earth.gravity_ecef`) at P's true geodetic position, rotated into frame 0.
 * Wheels (eqs. 25-44): wheel centres relative to F in the road frame FL [0, +d_LR/2],
   FR [0, −d_LR/2], BL [−d_FB, +d_LR/2], BR [−d_FB, −d_LR/2]; front wheel angles θ_L, θ_R from θ_S
   by the exact Ackermann relation (eq. 35/39, atan2 form); rear directions [1, 0]. Wheel speed
@@ -103,11 +103,11 @@ from typing import Any
 
 import numpy as np
 
-from imunoise._serialize import _jsonable
 from imunoise.constants import DEG, STANDARD_GRAVITY
 from imunoise.errors import InputError
-from imunoise.nav import earth
-from imunoise.simulate import _tricycle as _k
+from imunoise.geo import earth
+from imunoise.serialize import jsonable
+from imunoise.simulate import tricycle as _k
 
 __all__ = ["Scenario", "Segment", "Truth", "Vehicle", "simulate_trajectory"]
 
@@ -219,7 +219,7 @@ class Vehicle:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (SI)."""
-        d: dict[str, Any] = _jsonable(self)
+        d: dict[str, Any] = jsonable(self)
         return d
 
 
@@ -331,7 +331,7 @@ class Scenario:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (SI: angles rad, lengths m, times s)."""
-        d: dict[str, Any] = _jsonable(self)
+        d: dict[str, Any] = jsonable(self)
         return d
 
 

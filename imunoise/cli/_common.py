@@ -1,0 +1,163 @@
+"""Options and helpers shared by the ``imunoise`` commands: the recording-loader options,
+the noise-model source options (datasheet, analysis JSON, spec TOML), tau grids, JSON
+output.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from imunoise.errors import ImunoiseError
+
+__all__ = ["TIME_UNITS", "add_loader_options", "add_stat_options", "dumps", "fmt",
+           "index_or_name", "load_from_args", "model_from_args", "pairs", "parse_taus",
+           "progress_printer", "read_toml", "write_json"]
+
+TIME_UNITS = ("s", "ms", "us", "ns")
+
+
+def pairs(text: str | None, option: str) -> dict[str, str] | None:
+    """Parse ``NAME=VALUE,NAME=VALUE`` option text."""
+    if text is None:
+        return None
+    out: dict[str, str] = {}
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        if "=" not in part:
+            raise ImunoiseError(f"{option}: expected NAME=VALUE pairs separated by commas, "
+                                f"got {part!r}")
+        key, value = part.split("=", 1)
+        out[key.strip()] = value.strip()
+    return out
+
+
+def index_or_name(text: str) -> str | int:
+    text = text.strip()
+    return int(text) if text.lstrip("-").isdigit() else text
+
+
+def add_loader_options(p: argparse.ArgumentParser) -> None:
+    """Add the recording-loader options shared by every command that reads a recording."""
+    g = p.add_argument_group("recording loader options")
+    g.add_argument("--rate", type=float, help="sample rate, Hz (default: from the time column)")
+    g.add_argument("--time-column", help="time column name or index (default: auto-detect)")
+    g.add_argument("--time-unit", choices=TIME_UNITS, default="s",
+                   help="unit of the time column (integer ms/us/ns timestamps), default s")
+    g.add_argument("--columns", help="channels to use, NAME,NAME,.. or indices "
+                                     "(default: every non-time column)")
+    g.add_argument("--gyro-unit", help="unit of every gyro channel (rad/s, deg/s, dps, mdps, "
+                                       "deg/h)")
+    g.add_argument("--accel-unit", help="unit of every accelerometer channel (m/s^2, g, mg, ug)")
+    g.add_argument("--units", help="per-channel units, NAME=UNIT,..")
+    g.add_argument("--kinds", help="per-channel kinds, NAME=gyro|accel|other,..")
+    g.add_argument("--gaps", choices=("refuse", "split", "fill"), default="refuse",
+                   help="what to do with dropped samples: refuse (default), split into "
+                        "gap-free segments, or fill by interpolation")
+
+
+def load_from_args(args: argparse.Namespace) -> Any:
+    """Load the recording named by ``args.recording`` (or the bundled example)."""
+    from imunoise import recording
+
+    path = args.recording if args.recording else recording.example_path()
+    columns = None
+    if args.columns:
+        columns = [index_or_name(c) for c in args.columns.split(",") if c.strip()]
+    time_column = index_or_name(args.time_column) if args.time_column else None
+    with warnings.catch_warnings():
+        # the loader also emits its findings as RecordingWarning; the CLI prints rec.warnings
+        warnings.simplefilter("ignore", recording.RecordingWarning)
+        return recording.load(
+            path, rate=args.rate, time_column=time_column, time_unit=args.time_unit,
+            columns=columns, gyro_unit=args.gyro_unit, accel_unit=args.accel_unit,
+            units=pairs(args.units, "--units"), kinds=pairs(args.kinds, "--kinds"),
+            gaps=args.gaps,
+        )
+
+
+def parse_taus(text: str) -> str | int | np.ndarray:
+    t = text.strip().lower()
+    if t in ("octave", "decade", "all"):
+        return t
+    if t.isdigit():
+        return int(t)
+    try:
+        return np.array([float(v) for v in t.split(",") if v.strip()])
+    except ValueError:
+        raise ImunoiseError(f"--taus: expected octave, decade, all, a number of points per "
+                            f"decade or a comma-separated list of seconds, got {text!r}") from None
+
+
+def fmt(v: float) -> str:
+    return f"{v:11.4e}" if np.isfinite(v) else f"{'-':>11}"
+
+
+def dumps(doc: Any) -> str:
+    """JSON text with compact matrices (see :func:`imunoise.exports.dumps_compact`)."""
+    from imunoise.exports import dumps_compact
+
+    return dumps_compact(doc)
+
+
+def write_json(doc: dict[str, Any], target: str) -> None:
+    text = dumps(doc)
+    if target == "-":
+        print(text)
+    else:
+        Path(target).write_text(text + "\n", encoding="utf-8")
+        print(f"imunoise: wrote {target}", file=sys.stderr)
+
+
+def progress_printer(label: str) -> Any:
+    def progress(frac: float) -> None:
+        print(f"imunoise: {label} {100 * frac:5.1f} %", file=sys.stderr, flush=True)
+    return progress
+
+
+def read_toml(path: str, what: str) -> dict[str, Any]:
+    import tomllib
+
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ImunoiseError(f"{path}: not a valid TOML {what}: {exc}") from None
+
+
+def model_from_args(args: argparse.Namespace) -> Any:
+    from imunoise.specs import sources
+
+    if args.datasheet:
+        return sources.from_datasheet(args.datasheet)
+    if args.analysis:
+        try:
+            doc = json.loads(Path(args.analysis).read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise ImunoiseError(f"{args.analysis}: not a JSON document (line {exc.lineno}: "
+                                f"{exc.msg})") from None
+        return sources.from_analysis(doc, label=args.analysis)
+    return sources.from_spec(read_toml(args.spec, "spec"), label=args.spec)
+
+
+def add_stat_options(p: argparse.ArgumentParser, default_stats: str) -> None:
+    p.add_argument("--stats", default=default_stats,
+                   help="comma-separated statistics: adev, oadev, mdev, tdev, hdev, ohdev, "
+                        f"totdev (default {default_stats})")
+    p.add_argument("--taus", default="octave",
+                   help="octave (default), decade (1-2-4), all, N points per decade, or "
+                        "seconds t1,t2,..")
+    p.add_argument("--confidence", type=float, default=0.683,
+                   help="two-sided confidence level of the intervals (default 0.683)")
+    p.add_argument("--edf", choices=("greenhall", "sampled"), default="greenhall",
+                   help="EDF model of the intervals: greenhall (as Stable32, default) or "
+                        "sampled (exact for rate data: phase points are exact samples)")
+    p.add_argument("--json", metavar="OUT", help="also write the result as JSON (- = stdout)")

@@ -1,0 +1,182 @@
+"""The ``imunoise navigate`` command: run the navigation filter over IMU/GNSS/wheel files.
+
+``imunoise navigate --imu imu.csv --gnss gnss.csv [--wheels wheels.csv]
+(--datasheet NAME | --analysis JSON | --spec TOML) [--config nav.toml] [--drive-json
+drive.json] [--layout ins15|ins21] --out traj.csv [--truth truth.csv] [--json]``
+
+An adapter only: read the files (:mod:`imunoise.nav.io`), build the configuration
+(:mod:`imunoise.nav.config`: ``drive.json`` geometry first, then the nav TOML, then
+``--layout``), run :func:`imunoise.nav.filter.ekf.run`, write ``traj.csv`` and print a summary
+(:mod:`imunoise.nav.evaluate` with ``--truth``). Errors are one ``imunoise: error: ...`` line
+(raised as :class:`~imunoise.errors.ImunoiseError`, printed by :func:`imunoise.cli.main`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from typing import Any
+
+from imunoise.constants import DEG
+from imunoise.errors import ImunoiseError
+
+__all__ = ["add_parser", "navigate"]
+
+
+def _model(args: argparse.Namespace) -> Any:
+    from imunoise.cli._common import model_from_args
+
+    return model_from_args(args)
+
+
+def _config(args: argparse.Namespace) -> tuple[Any, Any]:
+    from imunoise.nav import config as navcfg
+
+    base = navcfg.config_from_drive_json(args.drive_json) if args.drive_json else None
+    initial = None
+    if args.config:
+        cfg, initial = navcfg.load_config(args.config, base=base)
+    else:
+        from imunoise.nav.filter.ekf import NavConfig
+
+        cfg = base if base is not None else NavConfig()
+    if args.layout:
+        import dataclasses
+
+        cfg = dataclasses.replace(cfg, layout=args.layout)
+    return cfg, initial
+
+
+def _fmt3(v: Any, scale: float = 1.0, digits: int = 3) -> str:
+    return ", ".join(f"{float(x) * scale:.{digits}f}" for x in v)
+
+
+def navigate(args: argparse.Namespace) -> int:
+    """Run the command (``args`` from :func:`add_parser`'s parser); returns the exit status."""
+    from imunoise.nav import evaluate, io
+    from imunoise.nav.filter import ekf
+
+    t0 = time.perf_counter()
+    model = _model(args)
+    cfg, initial = _config(args)
+    imu = io.read_imu(args.imu)
+    gnss = io.read_gnss(args.gnss)
+    wheels = io.read_wheels(args.wheels) if args.wheels else None
+    truth = io.read_truth(args.truth) if args.truth else None
+    if wheels is not None and cfg.wheel_config != "none":
+        have = io.wheels_present(wheels.speed)
+        missing = [w for w in cfg.wheels_used if w not in have]
+        if missing:
+            raise ImunoiseError(f"{args.wheels}: wheel_config={cfg.wheel_config!r} needs "
+                                f"wheel(s) {', '.join(missing)}, which the file does not have "
+                                f"(it has {', '.join(have)}); set wheel_config in --config")
+    t_read = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    result = ekf.run(imu, model, cfg, gnss, wheels, initial)
+    t_run = time.perf_counter() - t1
+    t2 = time.perf_counter()
+    comments = (f"inputs: {args.imu}, {args.gnss}" + (f", {args.wheels}" if args.wheels else "")
+                + f"; noise model: {(model.source or 'model').split(';')[0]}",)
+    errors = evaluate.compare(result, truth) if truth is not None else None
+    path = io.write_trajectory(args.out, result, truth, comments=comments, errors=errors)
+    t_write = time.perf_counter() - t2
+    summary = evaluate.summarize(errors) if errors is not None else None
+    n_imu = int(imu.time.size)
+    doc: dict[str, Any] = {
+        "out": str(path), "imu_epochs": n_imu,
+        "duration_s": float(imu.time[-1] - imu.time[0]),
+        "gnss_fixes": int(gnss.time.size),
+        "wheel_samples": 0 if wheels is None else int(wheels.time.size),
+        "config": cfg.to_dict(), "result": result.to_dict(),
+        "timing_s": {"read": t_read, "filter": t_run, "write": t_write},
+        "epochs_per_s": n_imu / t_run if t_run > 0 else None,
+        "errors": None if summary is None else summary.to_dict(),
+    }
+    if args.json:
+        print(json.dumps(doc, indent=2, allow_nan=False, default=_json_default))
+    else:
+        _print_summary(doc, result, summary)
+    return 0
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, float) and not math.isfinite(o):  # pragma: no cover - cleaned before
+        return None
+    return str(o)
+
+
+def _print_summary(doc: dict[str, Any], result: Any, summary: Any) -> None:
+    r = doc["result"]
+    print(f"imunoise navigate: {doc['duration_s']:.1f} s of IMU data ({doc['imu_epochs']} "
+          f"epochs), {doc['gnss_fixes']} GNSS fixes, {doc['wheel_samples']} wheel samples")
+    print(f"  layout {r['layout']} ({len(r['states'])} states), initialisation "
+          f"{r['init_method']} at t = {r['init_time_s']:.2f} s"
+          + (f", heading from the GNSS course at t = {r['heading_time_s']:.2f} s"
+             if r["heading_time_s"] is not None else ""))
+    print(f"  {r['n_epochs']} output epochs, t = {r['t0_s']:.2f} .. {r['t1_s']:.2f} s; "
+          f"wrote {doc['out']}")
+    print("  updates         accepted  rejected  numerical  skipped  mean NIS (dof)")
+    for s in r["stats"]:
+        if s["n_accepted"] + s["n_rejected"] + s["n_numerical"] + s["n_skipped"] == 0:
+            continue
+        nis = "-" if s["nis_mean"] is None else f"{s['nis_mean']:.2f}"
+        print(f"    {s['kind']:12s} {s['n_accepted']:9d} {s['n_rejected']:9d} "
+              f"{s['n_numerical']:10d} {s['n_skipped']:8d}  {nis} ({s['dof']})")
+    f = r["final"]
+    print(f"  final 1-sigma: position N,E,D [{_fmt3(f['sigma_pos'])}] m, velocity "
+          f"[{_fmt3(f['sigma_vel'])}] m/s, attitude [{_fmt3(f['sigma_att'], 1 / DEG)}] deg")
+    ts = doc["timing_s"]
+    rate = doc["epochs_per_s"]
+    print(f"  run time: filter {ts['filter']:.2f} s"
+          + (f" ({rate:,.0f} epochs/s)" if rate else "")
+          + f", reading {ts['read']:.2f} s, writing {ts['write']:.2f} s")
+    for w in r["warnings"]:
+        print(f"  note: {w}")
+    if summary is None:
+        return
+    lo, hi = summary.band
+    print(f"  errors vs truth over {summary.n_epochs} epochs with a valid heading:")
+    print(f"    horizontal  RMS {summary.horizontal_rms:8.3f} m   max {summary.horizontal_max:8.3f}"
+          " m")
+    print(f"    vertical    RMS {summary.vertical_rms:8.3f} m   max {summary.vertical_max:8.3f} m")
+    for i, name in enumerate(("roll", "pitch", "yaw")):
+        print(f"    {name:11s} RMS {summary.rpy_rms[i] / DEG:8.4f} deg max "
+              f"{summary.rpy_max[i] / DEG:8.4f} deg")
+    print(f"    NEES (3 dof, expected 3; 95 % band [{lo:.3f}, {hi:.3f}]): "
+          + ", ".join(f"{k} mean {summary.nees_mean[k]:.2f}, "
+                      f"{100 * summary.nees_in_band[k]:.1f} % in band"
+                      for k in ("pos", "vel", "att")))
+
+
+def add_parser(sub: Any) -> None:
+    """Add the ``navigate`` command to the ``imunoise`` sub-command parser ``sub``."""
+    p = sub.add_parser(
+        "navigate", help="run the INS/GNSS/odometry filter over IMU, GNSS and wheel files",
+        description="Run the loosely coupled INS/GNSS filter (with wheel odometry, NHC and "
+                    "ZUPT) over imu.csv / gnss.csv / wheels.csv files (as written by "
+                    "imunoise simulate drive) with the IMU noise of a datasheet, an analysis "
+                    "or a spec; write traj.csv and print a summary (error statistics and NEES "
+                    "with --truth).")
+    p.add_argument("--imu", required=True, help="IMU file: time [s], gyro_x..z, accel_x..z "
+                                                "(or dtheta_x..z, dv_x..z) with units")
+    p.add_argument("--gnss", required=True, help="GNSS file: time, lat, lon, h, sigma_e/n/u "
+                                                 "(+ optional v_e/n/u, sigma_ve/vn/vu)")
+    p.add_argument("--wheels", help="wheel-speed file: time, v_fl/v_fr/v_bl/v_br (any subset), "
+                                    "optional steer")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--datasheet", metavar="NAME", help="a bundled datasheet (imunoise "
+                                                         "datasheets) or a datasheet TOML")
+    src.add_argument("--analysis", metavar="JSON", help="an imunoise analyze --json document")
+    src.add_argument("--spec", metavar="TOML", help="a noise spec TOML (see README)")
+    p.add_argument("--config", metavar="TOML", help="nav configuration (imunoise.nav.config "
+                                                    "schema); overrides --drive-json")
+    p.add_argument("--drive-json", metavar="JSON", help="drive.json of imunoise simulate drive: "
+                                                        "lever arms, wheelbase, track, frames")
+    p.add_argument("--layout", choices=("ins15", "ins21"), help="error-state layout "
+                                                                "(overrides the config)")
+    p.add_argument("--out", required=True, help="output trajectory CSV (traj.csv)")
+    p.add_argument("--truth", help="truth.csv of a simulated drive: error statistics and NEES")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=navigate)

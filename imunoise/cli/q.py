@@ -1,0 +1,63 @@
+"""``imunoise q``: the INS error-state model and its process-noise matrices."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from imunoise.cli._common import model_from_args
+from imunoise.errors import ImunoiseError
+
+__all__ = ["add_parser"]
+
+
+def _cmd_q(args: argparse.Namespace) -> int:
+    import math
+
+    from imunoise import exports
+    from imunoise.constants import DEG
+    from imunoise.nav import error_model as process_noise
+
+    if not (args.dt > 0 and math.isfinite(args.dt)):
+        raise ImunoiseError(f"--dt: the filter step must be a finite time > 0 s, got {args.dt}")
+    model = model_from_args(args)
+    nominal = process_noise.Nominal(latitude=args.latitude * DEG)
+    esm = process_noise.build(model, layout=args.layout, dt=args.dt, nominal=nominal,
+                              ramp="ignore" if args.ignore_ramp else "error")
+    fmt = args.format
+    if fmt == "npz" and not args.out:
+        raise ImunoiseError("--format npz writes a binary file: give --out FILE.npz")
+    payload = exports.render_q(esm, fmt)
+    if args.out:
+        Path(args.out).write_bytes(payload)
+        print(f"imunoise: wrote {args.out}", file=sys.stderr)
+    else:
+        sys.stdout.write(payload.decode("utf-8"))
+    for w in dict.fromkeys(esm.warnings):  # unique, in order
+        print(f"imunoise: note: {w}", file=sys.stderr)
+    return 0
+
+
+def add_parser(sub: Any) -> None:
+    """Add the ``q`` command to the subparsers ``sub``."""
+    q = sub.add_parser("q", help="continuous and discrete process-noise matrices (F, G, Qc, "
+                                 "Phi, Qd, P0) of an INS error-state filter",
+                       description="Build the INS error-state model of a noise source and "
+                                   "discretize it exactly (Van Loan) for the filter step dt.")
+    src = q.add_mutually_exclusive_group(required=True)
+    src.add_argument("--datasheet", metavar="NAME", help="a bundled datasheet (imunoise "
+                                                         "datasheets) or a datasheet TOML")
+    src.add_argument("--analysis", metavar="JSON", help="an imunoise analyze --json document")
+    src.add_argument("--spec", metavar="TOML", help="a noise spec TOML (see README)")
+    q.add_argument("--dt", type=float, required=True, help="filter step, s")
+    q.add_argument("--layout", choices=("ins15", "ins21"), default="ins15")
+    q.add_argument("--format", choices=("json", "yaml", "npz", "csv", "kalibr", "kfgins",
+                                        "matlab"), default="json")
+    q.add_argument("--out", help="output file (default stdout; required for npz)")
+    q.add_argument("--latitude", type=float, default=45.0,
+                   help="latitude of the static nominal state, deg (default 45)")
+    q.add_argument("--ignore-ramp", action="store_true",
+                   help="drop a rate-ramp term (not realisable in a filter) instead of refusing")
+    q.set_defaults(func=_cmd_q)

@@ -1,0 +1,1 @@
+"""Navigation: the error-state EKF (compiled loop, covariance steps, alignment, results)."""

@@ -1,0 +1,281 @@
+"""Result containers of the navigation filter and the NEES helper (private; see :mod:`.ekf`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from imunoise.errors import InputError
+from imunoise.geo import attitude, earth
+from imunoise.nav.filter import loop as _filter
+from imunoise.nav.inputs import _array
+from imunoise.serialize import jsonable
+
+__all__ = ["KINDS", "MeasurementStats", "NavResult", "build_result", "nees"]
+
+#: Measurement kinds of the update log and the statistics, in code order.
+KINDS: tuple[str, ...] = ("gnss_pos", "gnss_vel", "wheels", "nhc", "zupt", "zaru")
+
+
+@dataclass(frozen=True)
+class MeasurementStats:
+    """Update statistics of one measurement kind.
+
+    ``nis_mean`` is the mean NIS of all gated updates (accepted and rejected); for a consistent
+    filter its expectation is ``dof``.
+    """
+
+    kind: str
+    dof: int
+    n_accepted: int
+    n_rejected: int
+    n_numerical: int
+    n_skipped: int
+    nis_mean: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        d: dict[str, Any] = jsonable(self)
+        if not math.isfinite(self.nis_mean):
+            d["nis_mean"] = None
+        return d
+
+
+def _ro(a: Any) -> Any:
+    if isinstance(a, np.ndarray):
+        a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True)
+class NavResult:
+    """Filter output at the N_out output epochs (read-only arrays; NED/FRD unless stated).
+
+    Attributes
+    ----------
+    time : (N_out,) s
+    lla : (N_out, 3)
+        IMU point [lat rad, lon rad, h m].
+    v_ned : (N_out, 3) m/s
+    rpy : (N_out, 3) rad
+        NED/FRD roll, pitch, yaw, ``C_nb = Rz(yaw) Ry(pitch) Rx(roll)``.
+    sigma_pos, sigma_vel, sigma_att : (N_out, 3)
+        1σ of δr (N, E, D m), δv (m/s), δψ (N, E, D rad: tilts and heading).
+    P_pos, P_vel, P_att : (N_out, 3, 3)
+        The covariance blocks of δr, δv, δψ (for NEES, :func:`nees`).
+    b_a, b_g : (N_out, 3)
+        Estimated total accel (m/s²) and gyro (rad/s) bias removed from the raw samples (bias
+        state plus GM states), INPUT body frame; ``sigma_b_a``, ``sigma_b_g`` their 1σ.
+    s_a, s_g : (N_out, 3) or None
+        Scale-factor estimates ("ins21"), ``sigma_s_a``, ``sigma_s_g`` their 1σ.
+    wheel_scale : (N_out, k) or None
+        Tyre-radius scale estimates ε of ``wheel_scale_states``; ``sigma_wheel_scale``.
+    heading_valid, static : (N_out,) bool
+        Heading initialised; static detected at the epoch.
+    P_diag : (N_out, n)
+        Diagonal of P (all states, names in ``states``).
+    states : tuple of str
+    stats : tuple of MeasurementStats
+        One per kind of :data:`KINDS`.
+    update_time, update_kind, update_nis, update_dof, update_status : (U,)
+        The log of every gated update: time (s), kind (index into :data:`KINDS`), NIS,
+        dimension, status (1 accepted, 0 rejected by the gate, −1 S not positive definite).
+    init_method : str
+        "given", "static_gyrocompass" or "static_gnss_heading".
+    init_time : float
+        Time of the initial epoch, s.
+    heading_time : float or None
+        Time of the GNSS-course heading reset, s (None: not needed or never reached).
+    static_detector : str
+        "wheels" or "imu".
+    warnings : tuple of str
+    layout, body_frame : str
+    gnss_error, sigma_gnss_error : (N_out, 3) or None
+        With ``NavConfig.gnss_error_tau_s > 0``: the estimated time-correlated GNSS position
+        error ê_g (fix − true antenna, NED m; states ``eg_n``, ``eg_e``, ``eg_d``) and its 1σ;
+        ``P_gnss_error`` (N_out, 3, 3) its covariance block. None without the states.
+    """
+
+    time: np.ndarray
+    lla: np.ndarray
+    v_ned: np.ndarray
+    rpy: np.ndarray
+    sigma_pos: np.ndarray
+    sigma_vel: np.ndarray
+    sigma_att: np.ndarray
+    P_pos: np.ndarray
+    P_vel: np.ndarray
+    P_att: np.ndarray
+    b_a: np.ndarray
+    b_g: np.ndarray
+    sigma_b_a: np.ndarray
+    sigma_b_g: np.ndarray
+    s_a: np.ndarray | None
+    s_g: np.ndarray | None
+    sigma_s_a: np.ndarray | None
+    sigma_s_g: np.ndarray | None
+    wheel_scale: np.ndarray | None
+    sigma_wheel_scale: np.ndarray | None
+    wheel_scale_states: tuple[str, ...]
+    heading_valid: np.ndarray
+    static: np.ndarray
+    P_diag: np.ndarray
+    states: tuple[str, ...]
+    stats: tuple[MeasurementStats, ...]
+    update_time: np.ndarray
+    update_kind: np.ndarray
+    update_nis: np.ndarray
+    update_dof: np.ndarray
+    update_status: np.ndarray
+    init_method: str
+    init_time: float
+    heading_time: float | None
+    static_detector: str
+    warnings: tuple[str, ...] = field(default=())
+    layout: str = "ins15"
+    body_frame: str = "flu"
+    gnss_error: np.ndarray | None = None
+    sigma_gnss_error: np.ndarray | None = None
+    P_gnss_error: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        for f in self.__dataclass_fields__:
+            _ro(getattr(self, f))
+
+    @property
+    def n(self) -> int:
+        """Number of output epochs."""
+        return int(self.time.size)
+
+    def stat(self, kind: str) -> MeasurementStats:
+        """The statistics of one measurement kind (InputError if unknown)."""
+        for s in self.stats:
+            if s.kind == kind:
+                return s
+        raise InputError(f"kind: expected one of {KINDS}, got {kind!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Summary (no time series), JSON-ready: init, statistics, final state and σ."""
+        last = -1
+        final: dict[str, Any] = {
+            "lla": self.lla[last].tolist(), "v_ned": self.v_ned[last].tolist(),
+            "rpy": self.rpy[last].tolist(), "sigma_pos": self.sigma_pos[last].tolist(),
+            "sigma_vel": self.sigma_vel[last].tolist(),
+            "sigma_att": self.sigma_att[last].tolist(), "b_a": self.b_a[last].tolist(),
+            "b_g": self.b_g[last].tolist()}
+        if self.gnss_error is not None and self.sigma_gnss_error is not None:
+            final["gnss_error"] = self.gnss_error[last].tolist()
+            final["sigma_gnss_error"] = self.sigma_gnss_error[last].tolist()
+        return {
+            "n_epochs": self.n, "t0_s": float(self.time[0]), "t1_s": float(self.time[last]),
+            "layout": self.layout, "body_frame": self.body_frame, "states": list(self.states),
+            "init_method": self.init_method, "init_time_s": self.init_time,
+            "heading_time_s": self.heading_time, "static_detector": self.static_detector,
+            "stats": [s.to_dict() for s in self.stats], "warnings": list(self.warnings),
+            "final": final,
+        }
+
+
+
+def build_result(out: tuple[Any, ...], lay: Any, cfg: Any, Tb: np.ndarray, init: Any,
+                 detector: str, notes: list[str]) -> NavResult:
+    (o_t, o_nav, o_sens, o_pd, o_blk, o_bvar, o_flag, l_t, l_kind, l_nis, l_dof, l_st,
+     skipped, t_head) = out
+    stats = []
+    for i, kind in enumerate(KINDS):
+        sel = l_kind == i
+        nis = l_nis[sel & (l_st != _filter.S_NUMERICAL)]
+        dof = int(l_dof[sel][0]) if np.any(sel) else {2: 0, 3: 2}.get(i, 3)
+        stats.append(MeasurementStats(
+            kind, dof, int(np.sum(l_st[sel] == _filter.S_ACCEPTED)),
+            int(np.sum(l_st[sel] == _filter.S_REJECTED)),
+            int(np.sum(l_st[sel] == _filter.S_NUMERICAL)), int(skipped[i]),
+            float(np.mean(nis)) if nis.size else math.nan))
+        if stats[-1].n_rejected:
+            notes.append(f"{kind}: {stats[-1].n_rejected} of {int(np.sum(sel))} updates "
+                         f"rejected by the chi-square gate (alpha {cfg.gating_alpha:g})")
+    q = o_nav[:, 6:10] / np.linalg.norm(o_nav[:, 6:10], axis=1, keepdims=True)
+    ns = lay.n - 9
+    ba = np.zeros((o_t.size, 3))
+    bg = np.zeros((o_t.size, 3))
+    for k, ax in zip(lay.aidx, lay.aax, strict=True):
+        ba[:, ax] += o_sens[:, k - 9]
+    for k, ax in zip(lay.gidx, lay.gax, strict=True):
+        bg[:, ax] += o_sens[:, k - 9]
+    sd = np.sqrt(np.maximum(o_pd, 0.0))
+    sa = sg = ssa = ssg = None
+    if lay.sa0 >= 0:
+        sa, sg = o_sens[:, lay.sa0 - 9:lay.sa0 - 6], o_sens[:, lay.sg0 - 9:lay.sg0 - 6]
+        ssa, ssg = sd[:, lay.sa0:lay.sa0 + 3], sd[:, lay.sg0:lay.sg0 + 3]
+    widx = [k for k in range(ns) if lay.skind[k] == 2]
+    ws = o_sens[:, widx] if widx else None
+    sws = sd[:, [9 + k for k in widx]] if widx else None
+    sb = np.sqrt(np.maximum(o_bvar, 0.0))
+    ge = sge = pge = None
+    if lay.g0 >= 0:
+        ge, sge = o_sens[:, lay.g0 - 9:lay.g0 - 6], sd[:, lay.g0:lay.g0 + 3]
+        pge = o_blk[:, 3]
+    return NavResult(
+        time=o_t, lla=o_nav[:, 0:3], v_ned=o_nav[:, 3:6], rpy=attitude.quat_to_rpy(q),
+        sigma_pos=sd[:, 0:3], sigma_vel=sd[:, 3:6], sigma_att=sd[:, 6:9],
+        P_pos=o_blk[:, 0], P_vel=o_blk[:, 1], P_att=o_blk[:, 2],
+        b_a=ba @ Tb.T, b_g=bg @ Tb.T, sigma_b_a=sb[:, 0:3], sigma_b_g=sb[:, 3:6],
+        s_a=sa, s_g=sg, sigma_s_a=ssa, sigma_s_g=ssg, wheel_scale=ws, sigma_wheel_scale=sws,
+        wheel_scale_states=tuple(lay.states[9 + k] for k in widx),
+        heading_valid=(o_flag & 1) != 0, static=(o_flag & 2) != 0, P_diag=o_pd,
+        states=lay.states, stats=tuple(stats), update_time=l_t, update_kind=l_kind,
+        update_nis=l_nis, update_dof=l_dof, update_status=l_st, init_method=init.method,
+        init_time=float(o_t[0]), heading_time=None if math.isnan(t_head) else float(t_head),
+        static_detector=detector, warnings=tuple(notes), layout=cfg.layout,
+        body_frame=cfg.body_frame, gnss_error=ge, sigma_gnss_error=sge, P_gnss_error=pge)
+
+
+def nees(result: NavResult, truth_lla: Any, truth_v_ned: Any, truth_rpy: Any,
+         which: str = "pos") -> np.ndarray:
+    """Normalised estimation error squared ``eᵀ P⁻¹ e`` (N_out,) of one 3-D error block.
+
+    Parameters
+    ----------
+    result : NavResult
+    truth_lla, truth_v_ned, truth_rpy : (N_out, 3)
+        The truth of the IMU point at ``result.time``: [lat rad, lon rad, h m], NED velocity
+        (m/s), NED/FRD roll-pitch-yaw (rad). Only the one ``which`` needs is used.
+    which : {"pos", "vel", "att"}
+        e = δr (NED m, exact through ECEF), δv, or δψ = rotation vector of Ĉ Cᵀ.
+
+    Returns
+    -------
+    ndarray, (N_out,)
+        χ²₃-distributed for a consistent filter; NaN where the block is not positive definite
+        (e.g. the heading before it is initialised).
+    """
+    if not isinstance(result, NavResult):
+        raise InputError(f"result: expected a NavResult, got {type(result).__name__}")
+    n = result.n
+    if which == "pos":
+        tr = _array("truth_lla", truth_lla, (n, 3))
+        e = earth.lla_to_ned(result.lla[:, 0], result.lla[:, 1], result.lla[:, 2],
+                             tr[:, 0], tr[:, 1], tr[:, 2])
+        P = result.P_pos
+    elif which == "vel":
+        e = result.v_ned - _array("truth_v_ned", truth_v_ned, (n, 3))
+        P = result.P_vel
+    elif which == "att":
+        C_t = attitude.rpy_to_dcm(_array("truth_rpy", truth_rpy, (n, 3)))
+        C_e = attitude.rpy_to_dcm(result.rpy)
+        e = attitude.dcm_to_rotvec(C_e @ np.swapaxes(C_t, 1, 2))
+        P = result.P_att
+    else:
+        raise InputError(f"which: expected 'pos', 'vel' or 'att', got {which!r}")
+    out = np.full(n, np.nan)
+    for k in range(n):
+        try:
+            L = np.linalg.cholesky(P[k])
+        except np.linalg.LinAlgError:
+            continue
+        y = np.linalg.solve(L, e[k])
+        out[k] = float(y @ y)
+    return out

@@ -1,0 +1,183 @@
+"""The characterization pipeline: Recording → Allan family → noise terms, and its JSON schema.
+
+One schema, written once: the ``imunoise allan --json`` and ``imunoise analyze --json``
+documents (and later the HTTP service's responses) are built here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from imunoise import __version__
+from imunoise.errors import InputError
+from imunoise.noise import fit
+from imunoise.stats import deviations as allan
+
+__all__ = ["Analysis", "ChannelNoise", "allan_document", "analyze", "kalibr_yaml"]
+
+
+def stat_unit(stat: str, unit: str) -> str:
+    """Unit of a statistic of a channel in ``unit`` (TDEV is in the integrated unit)."""
+    if stat != "tdev":
+        return unit
+    return {"rad/s": "rad", "m/s^2": "m/s"}.get(unit, f"({unit})*s")
+
+
+def allan_document(rec: Any, aset: allan.AllanSet) -> dict[str, Any]:
+    """The ``imunoise allan --json`` document of a recording and its statistics."""
+    channels: dict[str, Any] = {}
+    for j, name in enumerate(rec.names):
+        stats = {}
+        for res in aset:
+            block: dict[str, Any] = res.channel(j)
+            block["unit"] = stat_unit(res.stat, rec.units[j])
+            stats[res.stat] = block
+        channels[name] = {"kind": rec.kinds[j], "unit": rec.units[j], "stats": stats}
+    first = next(iter(aset))
+    return {
+        "imunoise_version": __version__,
+        "source": rec.source,
+        "rate_hz": rec.rate_hz,
+        "n_samples": rec.n_samples,
+        "confidence": first.confidence,
+        "edf_model": first.edf_model,
+        "warnings": list(rec.warnings),
+        "channels": channels,
+    }
+
+
+@dataclass(frozen=True)
+class ChannelNoise:
+    """Noise terms of one channel: five-term fit, slope read-out and filter model.
+
+    Units (channel unit U): N U/√Hz, B U, K U/√s, Q U·s, R U/s; GM σ U, τ_c s.
+    """
+
+    name: str
+    kind: str
+    unit: str
+    five_term: fit.FiveTermFit
+    readout: fit.Readout
+    model: fit.FilterModelFit
+    warnings: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``"noise"`` block of the analyze JSON."""
+        ft = self.five_term
+        return {
+            "N": ft.N, "B": ft.B, "K": ft.K, "Q": ft.Q, "R": ft.R,
+            "N_std": ft.N_std, "B_std": ft.B_std, "K_std": ft.K_std, "Q_std": ft.Q_std,
+            "R_std": ft.R_std,
+            "five_term_quality": ft.quality.to_dict(),
+            "readout": self.readout.to_dict(),
+            "model": self.model.to_dict(),
+            "fit_quality": self.model.quality.to_dict(),
+            "warnings": list(self.warnings),
+        }
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """A characterized recording: its metadata, statistics and per-channel noise terms."""
+
+    recording: Any
+    allan: allan.AllanSet
+    fit_stat: str
+    channels: tuple[ChannelNoise, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``imunoise analyze --json`` document (the allan document plus ``noise``)."""
+        doc = allan_document(self.recording, self.allan)
+        doc["fit_stat"] = self.fit_stat
+        for ch in self.channels:
+            doc["channels"][ch.name]["noise"] = ch.to_dict()
+        return doc
+
+
+def _fit_warnings(res: allan.AllanResult, j: int, ft: fit.FiveTermFit) -> list[str]:
+    out = []
+    if res.taus.size < 6:
+        out.append(f"only {res.taus.size} averaging times: the fit is poorly constrained")
+    if ft.quality.fraction_inside_ci < 0.8:
+        out.append(f"the five-term model lies inside the measured intervals at only "
+                   f"{100 * ft.quality.fraction_inside_ci:.0f} % of the taus")
+    duration = res.taus[-1] * 2.0
+    if ft.K > 0 and ft.K_std > ft.K:
+        out.append("rate/acceleration random walk K is not resolved (std > value): record "
+                   f"longer than {duration:.0f} s")
+    return out
+
+
+def analyze(rec: Any, stats: Iterable[str] = ("oadev",), taus: str | int | Sequence[float] |
+            np.ndarray = "octave", confidence: float = 0.683, fit_stat: str = "oadev",
+            max_gm: int = 3,
+            progress: Callable[[float], None] | None = None,
+            edf: str = "greenhall") -> Analysis:
+    """Characterize every channel of a recording.
+
+    Parameters
+    ----------
+    rec : Recording
+        A loaded recording (:func:`imunoise.recording.load` / ``from_array``), SI units.
+    stats : iterable of str
+        Statistics to compute (``fit_stat`` is always added).
+    taus, confidence
+        As for :func:`imunoise.stats.deviations.deviations`.
+    fit_stat : {"oadev", "adev", "totdev"}
+        The statistic the noise terms are fitted to.
+    max_gm : int
+        Most Gauss-Markov terms of the filter model.
+    progress : callable, optional
+        Completed fraction 0..1 (the Allan part is 0..0.8, the fits 0.8..1).
+    edf : {"greenhall", "sampled"}
+        EDF model of the intervals (see :func:`imunoise.stats.deviations.deviations`).
+    """
+    names = [s.strip().lower() for s in stats]
+    fs = fit_stat.strip().lower()
+    if fs not in ("oadev", "adev", "totdev"):
+        raise InputError(f"fit_stat: expected oadev, adev or totdev, got {fit_stat!r}")
+    if fs not in names:
+        names.append(fs)
+    segments = rec.segments if len(rec.segments) > 1 else None
+
+    def allan_progress(f: float) -> None:
+        if progress is not None:
+            progress(0.8 * f)
+
+    aset = allan.deviations(rec.data, rec.rate_hz, names, taus=taus, confidence=confidence,
+                            progress=allan_progress, segments=segments, edf=edf)
+    res = aset[fs]
+    chans = []
+    for j, name in enumerate(rec.names):
+        ft = fit.fit_five_term(res, j)
+        ro = fit.readout(res, j)
+        fm = fit.fit_filter_model(res, j, max_gm=max_gm)
+        chans.append(ChannelNoise(name, rec.kinds[j], rec.units[j], ft, ro, fm,
+                                  tuple(_fit_warnings(res, j, ft))))
+        if progress is not None:
+            progress(0.8 + 0.2 * (j + 1) / len(rec.names))
+    return Analysis(rec, aset, fs, tuple(chans))
+
+
+def kalibr_yaml(an: Analysis) -> str:
+    """Kalibr ``imu.yaml`` of an analysis (the gyro_* and accel_* channels).
+
+    N and K come from the five-term fit; where the data do not resolve K (K = 0) its 1σ upper
+    bound ``K_std`` is written instead, so that a filter never gets a zero bias random walk.
+    """
+    from imunoise.exports import SensorDensities, to_kalibr
+
+    sens: dict[str, tuple[list[float], list[float]]] = {"gyro": ([], []), "accel": ([], [])}
+    for ch in an.channels:
+        if ch.kind in sens:
+            ft = ch.five_term
+            sens[ch.kind][0].append(ft.N)
+            sens[ch.kind][1].append(ft.K if ft.K > 0 else ft.K_std)
+    if not sens["gyro"][0] and not sens["accel"][0]:
+        raise InputError("kalibr: the recording has no gyro or accel channel")
+    return to_kalibr(SensorDensities(*sens["gyro"]), SensorDensities(*sens["accel"]),
+                     an.recording.rate_hz, source=f"imunoise analyze {an.recording.source}")

@@ -1,0 +1,9 @@
+"""Characterization: loading and checking static IMU recordings (the file edge).
+
+:func:`load` and :func:`from_array` return a checked :class:`Recording` in SI units. The
+readers live in :mod:`.text` (delimited text, gzip) and :mod:`.arrays` (``.npy``/``.npz``),
+the checks in :mod:`.checks`, the channel units in :mod:`.units`.
+"""
+
+from imunoise.recording.loader import *  # noqa: F403
+from imunoise.recording.loader import __all__ as __all__

@@ -1,0 +1,550 @@
+"""Loading static IMU recordings into validated, SI-unit, read-only :class:`Recording` objects.
+
+This is an edge module: it reads files. Everything downstream works on :class:`Recording`.
+
+Accepted formats
+----------------
+* Text: CSV, TSV, ``;``- or ``|``-separated, or runs of whitespace (the delimiter is detected from
+  the first lines), optionally gzip-compressed (``rec.csv.gz``; detected by magic bytes). ``#``
+  starts a comment (whole line or trailing). Blank lines are skipped. A UTF-8 BOM is ignored.
+  The first non-comment line is a header when none of its fields is a number; a ``# a,b,c``
+  comment line right before the data (``np.savetxt(header=...)`` style) is used as header when
+  there is no other one. Without a header columns are named ``c0, c1, ...``.
+* ``.npy``: a 1-D array (one column), a 2-D array (columns ``c0...``) or a structured array
+  (its fields are the columns).
+* ``.npz``: one 2-D (or 1-D) array under any key, optionally with a ``names`` and a ``units``
+  1-D string array of one entry per column; or several equal-length 1-D arrays, used as columns
+  in file order and named by their keys. Files are read with ``allow_pickle=False``.
+
+Header fields carry units in brackets or parentheses (``gyro_x [deg/s]``, ``ax (m/s^2)``) or as a
+known unit suffix after the last underscore (``wx_dps``, ``time_ns``, ``acc_x_mg``); the bare
+name is kept (a suffix stays part of the name if stripping it would make two names equal).
+
+Name rules (case-insensitive; ``. - / : space`` count as ``_``; a ``prefix_`` such as
+``imu_`` or ``field.`` is allowed before the pattern):
+
+* time: ``t, time, timestamp(s), time_stamp, stamp, sec(s), seconds, elapsed`` (+ unit suffix);
+* gyro: ``gyro, gyr, gyros, gyroscope, omega, angular_velocity, angular_rate, ang_vel`` with an
+  optional axis ``[_]x|y|z``, or ``g, w, rate`` with a required axis (``gx, wx, rate_x``);
+* accel: ``accel, acc, accelerometer, acceleration, linear_acceleration, lin_acc,
+  specific_force`` with optional axis, or ``a, f`` with a required axis (``ax, a_x, fx``);
+* otherwise the unit decides (an angular-rate unit means gyro, an acceleration unit accel),
+  else ``"other"``. ``kinds={name: kind}`` overrides all of this.
+
+Units: ``units={name: unit}``, else the header unit, else ``gyro_unit`` / ``accel_unit`` by kind.
+A gyro or accel channel without a unit is an error (no silent rad/s vs deg/s guess); an
+``"other"`` channel keeps its values and its unit string (``"1"`` when none). Time: the same
+order, then ``time_unit``; integer ms/us/ns timestamps are kept exact (int64) before scaling.
+
+Checks (text positions are 1-based file line numbers, arrays give 0-based row indices):
+NaN/inf, too few samples, non-increasing timestamps and gaps (intervals > GAP_FACTOR x the median
+interval; see ``gaps``) raise; a ``rate`` more than 1 % off the timestamps, constant channels and
+saturation (a run of ``min(10, max(2, ceil(N / 100)))`` samples at the exact max or min) warn.
+Warnings go to :attr:`Recording.warnings` and are also issued as :class:`RecordingWarning`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import re
+import warnings as _warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from numbers import Integral, Real
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from imunoise.errors import InputError, InsufficientDataError, RecordingError
+from imunoise.recording import checks as _checks
+from imunoise.recording import text as _textio
+from imunoise.recording.units import (
+    ACCEL_UNITS,
+    GYRO_UNITS,
+    KINDS,
+    SI_UNITS,
+    TIME_UNITS,
+    norm_unit,
+    parse_unit,
+    supported,
+    unit_family,
+)
+
+__all__ = ["ACCEL_UNITS", "GAP_FACTOR", "GYRO_UNITS", "KINDS", "SI_UNITS", "TIME_UNITS",
+           "Recording", "RecordingWarning", "example_path", "from_array", "infer_kind", "load",
+           "parse_unit"]
+
+#: An interval longer than GAP_FACTOR x the median interval is a gap (dropped samples).
+GAP_FACTOR: float = 1.5
+_AXIS = r"_?[xyz]"
+_GYRO_RE = re.compile(r"(?:^|_)(?:(?:gyro|gyr|gyros|gyroscope|omega|angular_velocity|angular_rate"
+                      rf"|ang_vel|angvel)(?:{_AXIS})?|(?:g|w|rate){_AXIS})$")
+_ACCEL_RE = re.compile(r"(?:^|_)(?:(?:accel|acc|accelerometer|acceleration|linear_acceleration"
+                       rf"|lin_acc|specific_force)(?:{_AXIS})?|(?:a|f){_AXIS})$")
+_TIME_RE = re.compile(r"(?:^|_)(?:t|time|times|timestamp|timestamps|time_stamp|stamp|sec|secs"
+                      r"|seconds|elapsed)(?:_(?:s|ms|us|ns))?$")
+
+
+class RecordingWarning(UserWarning):
+    """Issued (and stored in :attr:`Recording.warnings`) for a suspicious but usable recording."""
+
+
+@dataclass(frozen=True, eq=False)
+class Recording:
+    """A static IMU recording in SI units, validated and read-only.
+
+    Attributes
+    ----------
+    rate_hz : float
+        Sample rate, Hz (given, or 1 / median interval of the timestamps).
+    names, kinds, units : tuple of str, one per channel
+        Channel names, kinds (``"gyro"``, ``"accel"``, ``"other"``) and SI units (``"rad/s"``,
+        ``"m/s^2"``, or the unit given for an ``"other"`` channel, ``"1"`` when none).
+    data : ndarray, float64, shape (N, k)
+        Samples, C-contiguous and read-only (a read-only view of the array given).
+    time : ndarray, float64, shape (N,), or None
+        Sample times, s, from the first sample; None when the source had no time column.
+    warnings : tuple of str
+        Everything suspicious found while loading.
+    source : str
+        File name (or ``"<array>"``).
+    segments : tuple of (start, stop)
+        Half-open row ranges of gap-free pieces; ``((0, N),)`` unless loaded with
+        ``gaps="split"``. Per-segment statistics must not average across segment borders.
+    """
+
+    rate_hz: float
+    names: tuple[str, ...]
+    kinds: tuple[str, ...]
+    units: tuple[str, ...]
+    data: np.ndarray
+    time: np.ndarray | None = None
+    warnings: tuple[str, ...] = ()
+    source: str = "<array>"
+    segments: tuple[tuple[int, int], ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        data = np.ascontiguousarray(self.data, dtype=np.float64)
+        if data.ndim != 2:
+            raise InputError(f"Recording.data must be 2-D (N, k), got shape {data.shape}")
+        view = data.view()
+        view.flags.writeable = False
+        object.__setattr__(self, "data", view)
+        n, k = data.shape
+        for attr in ("names", "kinds", "units"):
+            value = tuple(getattr(self, attr))
+            if len(value) != k:
+                raise InputError(f"Recording.{attr} has {len(value)} entries for {k} channels")
+            object.__setattr__(self, attr, value)
+        bad = [kd for kd in self.kinds if kd not in KINDS]
+        if bad:
+            raise InputError(f"Recording.kinds: unknown kind {bad[0]!r}; use one of {KINDS}")
+        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise InputError(f"Recording.rate_hz must be finite and > 0, got {self.rate_hz}")
+        if self.time is not None:
+            t = np.ascontiguousarray(self.time, dtype=np.float64).view()
+            if t.shape != (n,):
+                raise InputError(f"Recording.time must have shape ({n},), got {t.shape}")
+            t.flags.writeable = False
+            object.__setattr__(self, "time", t)
+        segs = tuple((int(a), int(b)) for a, b in self.segments) or ((0, n),)
+        if any(not 0 <= a < b <= n for a, b in segs) or any(
+                s[1] > nxt[0] for s, nxt in itertools.pairwise(segs)):
+            raise InputError(f"Recording.segments {segs} are not ordered ranges within [0, {n}]")
+        object.__setattr__(self, "segments", segs)
+        object.__setattr__(self, "warnings", tuple(self.warnings))
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples N."""
+        return int(self.data.shape[0])
+
+    @property
+    def n_channels(self) -> int:
+        """Number of channels k."""
+        return int(self.data.shape[1])
+
+    def to_dict(self) -> dict[str, Any]:
+        """Metadata (no samples) as JSON-ready builtins."""
+        return {"rate_hz": self.rate_hz, "n_samples": self.n_samples, "names": list(self.names),
+                "kinds": list(self.kinds), "units": list(self.units),
+                "warnings": list(self.warnings), "segments": [list(s) for s in self.segments],
+                "source": self.source}
+
+    def __repr__(self) -> str:
+        return (f"Recording(source={self.source!r}, rate_hz={self.rate_hz:g}, "
+                f"n_samples={self.n_samples}, names={self.names}, kinds={self.kinds}, "
+                f"units={self.units}, segments={len(self.segments)}, "
+                f"warnings={len(self.warnings)})")
+
+
+def _norm_name(name: str) -> str:
+    n = re.sub(r"[\s.\-/:]+", "_", name.strip().lower()).strip("_%")
+    return re.sub(r"_+", "_", n)
+
+
+def infer_kind(name: str) -> str:
+    """Channel kind by the module's name rules: ``"gyro"``, ``"accel"`` or ``"other"``."""
+    n = _norm_name(name)
+    return "gyro" if _GYRO_RE.search(n) else "accel" if _ACCEL_RE.search(n) else "other"
+
+
+def example_path() -> Path:
+    """Path of the bundled example recording ``imunoise/data/example_static.csv``.
+
+    Written by ``examples/make_example_recording.py``: 100 Hz static 6-axis MEMS IMU.
+    """
+    return Path(str(resources.files("imunoise").joinpath("data", "example_static.csv")))
+
+
+def load(path: str | os.PathLike[str], *, rate: float | None = None,
+         time_column: str | int | None = None, time_unit: str = "s",
+         columns: Sequence[str | int] | None = None, gyro_unit: str | None = None,
+         accel_unit: str | None = None, units: Mapping[str, str] | None = None,
+         kinds: Mapping[str, str] | None = None, gaps: str = "refuse",
+         min_samples: int = 16) -> Recording:
+    """Load a static IMU recording, convert it to SI and validate it.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Text (CSV/TSV/whitespace, optionally ``.gz``), ``.npy`` or ``.npz`` (see module doc).
+    rate : float, optional
+        Sample rate, Hz. Default: 1 / median interval of the time column. When both are present
+        and disagree by more than 1 %, ``rate`` is used and a warning is issued.
+    time_column : str or int, optional
+        Time column name or 0-based index. Default: the first column with a time-like name.
+    time_unit : {"s", "ms", "us", "ns"}
+        Unit of the time column when neither ``units`` nor the header gives one.
+    columns : sequence of str or int, optional
+        Channels to load, by name or 0-based file column index. Default: all but the time column.
+    gyro_unit, accel_unit : str, optional
+        Unit of every gyro / accel channel without a unit in ``units`` or in the header.
+    units : mapping of str to str, optional
+        ``{column name: unit}``; beats header units. May include the time column.
+    kinds : mapping of str to str, optional
+        ``{channel name: "gyro" | "accel" | "other"}``; beats the name rules.
+    gaps : {"refuse", "split", "fill"}
+        What to do with intervals > 1.5 x the median interval: raise; keep the samples and set
+        :attr:`Recording.segments` to the gap-free pieces; or insert linearly interpolated
+        samples evenly spaced inside each gap (``round(gap / dt) - 1`` per gap; refused when
+        that would more than double the recording).
+    min_samples : int
+        Fewer samples raise :class:`InsufficientDataError`.
+
+    Returns
+    -------
+    Recording
+        Channels in rad/s and m/s², time in s from the first sample.
+
+    Raises
+    ------
+    RecordingError
+        Any problem with the file or the options; the message names file, line/row, column.
+    InsufficientDataError
+        Fewer than ``min_samples`` samples.
+    """
+    label = Path(os.fspath(path)).name
+    _check_options(label, rate, gaps, min_samples, gyro_unit, accel_unit, kinds)
+    reader = _textio.open_source(Path(os.fspath(path)), label)
+    try:
+        return _load(reader, label, rate, time_column, time_unit, columns, gyro_unit, accel_unit,
+                     units, kinds, gaps, min_samples)
+    finally:
+        reader.close()
+
+
+def _positive(x: object) -> bool:
+    return (isinstance(x, Real) and not isinstance(x, bool) and math.isfinite(float(x))
+            and float(x) > 0)
+
+
+def _check_options(label: str, rate: float | None, gaps: str, min_samples: int,
+                   gyro_unit: str | None, accel_unit: str | None,
+                   kinds: Mapping[str, str] | None) -> None:
+    if rate is not None and not _positive(rate):
+        raise RecordingError(f"{label}: rate must be a finite number > 0 Hz, got {rate!r}")
+    if gaps not in ("refuse", "split", "fill"):
+        raise RecordingError(f"{label}: gaps must be 'refuse', 'split' or 'fill', got {gaps!r}")
+    if not isinstance(min_samples, Integral) or min_samples < 1:
+        raise RecordingError(f"{label}: min_samples must be an integer >= 1, got {min_samples!r}")
+    for opt, unit, kind in (("gyro_unit", gyro_unit, "gyro"), ("accel_unit", accel_unit, "accel")):
+        if unit is not None:
+            try:
+                parse_unit(unit, kind)
+            except InputError as exc:
+                raise RecordingError(f"{label}: {opt}: {exc}") from exc
+    for name, kind in (kinds or {}).items():
+        if kind not in KINDS:
+            raise RecordingError(f"{label}: kinds[{name!r}] = {kind!r}; use one of {KINDS}")
+
+
+def _load(reader: _textio.Reader, label: str, rate: float | None, time_column: str | int | None,
+          time_unit: str, columns: Sequence[str | int] | None, gyro_unit: str | None,
+          accel_unit: str | None, units: Mapping[str, str] | None,
+          kinds: Mapping[str, str] | None, gaps: str, min_samples: int) -> Recording:
+    names, header_units = _textio.split_name_unit(reader.fields)
+    fields = reader.fields
+
+    def res(ref: str | int, what: str) -> int:
+        return _textio.resolve(ref, names, fields, label, what)
+
+    tcol: int | None = None
+    if time_column is not None:
+        tcol = res(time_column, "time column")
+    elif reader.has_header:
+        tcol = next((j for j, nm in enumerate(fields) if _TIME_RE.search(_norm_name(nm))
+                     or _TIME_RE.search(_norm_name(names[j]))), None)
+    if columns is not None:
+        chans = [res(c, "column") for c in columns]
+        if len(set(chans)) != len(chans):
+            raise RecordingError(f"{label}: a channel is selected twice in columns={columns!r}")
+        if tcol is not None and tcol in chans:
+            raise RecordingError(f"{label}: column {names[tcol]!r} is the time column; it cannot "
+                                 "also be a channel (pass time_column= to pick another)")
+    else:
+        chans = [j for j in range(len(names)) if j != tcol]
+    if not chans:
+        raise RecordingError(f"{label}: no channel columns besides the time column")
+    unit_of = {res(k, "column in units"): v for k, v in (units or {}).items()}
+    kind_of = {res(k, "channel in kinds"): v for k, v in (kinds or {}).items()}
+    ch_kinds, ch_units, factors = [], [], []
+    for j in chans:
+        given = unit_of.get(j, header_units[j])
+        kind = kind_of.get(j) or infer_kind(names[j])
+        if kind == "other" and j not in kind_of and given is not None:
+            family = unit_family(given)
+            kind = family if family in ("gyro", "accel") else "other"
+        if given is None:
+            given = {"gyro": gyro_unit, "accel": accel_unit}.get(kind)
+        if given is None and kind != "other":
+            raise RecordingError(
+                f"{label}: channel {names[j]!r} (kind {kind}) has no unit; give it in the header "
+                f"(e.g. '{names[j]} [{'deg/s' if kind == 'gyro' else 'm/s^2'}]'), with "
+                f"{kind}_unit=..., or with units={{{names[j]!r}: ...}} "
+                f"(supported: {supported(kind)})")
+        try:
+            si, factor = parse_unit(given or "", kind)
+        except InputError as exc:
+            raise RecordingError(f"{label}: channel {names[j]!r}: {exc}") from exc
+        ch_kinds.append(kind)
+        ch_units.append(si)
+        factors.append(factor)
+    if tcol is None and rate is None:
+        raise RecordingError(f"{label}: no time column found and no rate given; pass rate= (Hz) "
+                             f"or time_column= (columns: {', '.join(names)})")
+    t_unit = unit_of.get(tcol, header_units[tcol]) if tcol is not None else None
+    if t_unit and time_unit != "s" and norm_unit(t_unit) != norm_unit(time_unit):
+        raise RecordingError(f"{label}: time_unit={time_unit!r} contradicts the header unit "
+                             f"{t_unit!r} of {names[tcol or 0]!r}; use units={{"
+                             f"{names[tcol or 0]!r}: ...}} to override the header")
+    try:
+        t_factor = parse_unit(t_unit or time_unit, "time")[1]
+    except InputError as exc:
+        what = f"time column {names[tcol or 0]!r}" if t_unit else "time_unit"
+        raise RecordingError(f"{label}: {what}: {exc}") from exc
+    used = ([tcol] if tcol is not None else []) + chans
+    t_raw, data, exact, line_of = reader.read(
+        used, 0 if tcol is not None and t_factor < 1 else None, lambda j: names[j],
+        split_first=tcol is not None)
+
+    def where(row: int) -> str:
+        return f"{reader.word} {line_of(row)}"
+
+    if data.shape[0] == 0:
+        raise RecordingError(f"{label} has no data rows")
+    warns: list[str] = []
+    if (gyro_unit and "gyro" not in ch_kinds) or (accel_unit and "accel" not in ch_kinds):
+        warns.append(f"{label}: a gyro_unit/accel_unit was given but no channel is of that kind "
+                     f"(kinds: {dict(zip([names[j] for j in chans], ch_kinds, strict=True))}); "
+                     "set kinds= if the names are not recognised")
+    if t_raw is not None:
+        _checks.check_finite(t_raw[:, None], [names[tcol or 0]], label, where, "time column")
+    _checks.check_finite(data, [names[j] for j in chans], label, where)
+    _check_count(data.shape[0], min_samples, label)
+    for i, f in enumerate(factors):
+        if f != 1.0:
+            data[:, i] *= f
+    time = None
+    segments: tuple[tuple[int, int], ...] = ()
+    if t_raw is not None:
+        if exact is not None:
+            raw = (exact - exact[0]).astype(np.float64)
+        else:
+            raw = t_raw - t_raw[0]
+        rate, time, data, segments = _check_time(raw, float(round(1.0 / t_factor)), data, rate,
+                                                 gaps, label, where, names[tcol or 0], warns)
+    return _finish(data, float(rate or 0), [names[j] for j in chans], ch_kinds, ch_units, time,
+                   warns, label, segments, 4)
+
+
+def _check_count(n: int, min_samples: int, label: str) -> None:
+    if n < min_samples:
+        raise InsufficientDataError(f"{label}: {n} sample(s); at least min_samples={min_samples}"
+                                    " are needed")
+
+
+def _check_time(raw: np.ndarray, ticks: float, data: np.ndarray, rate: float | None, gaps: str,
+                label: str,
+                where: Callable[[int], str], tname: str, warns: list[str]
+                ) -> tuple[float, np.ndarray, np.ndarray, tuple[tuple[int, int], ...]]:
+    """Monotonicity, rate, gaps; returns (rate, time, data, segments).
+
+    ``raw`` is the time from the first sample in units of 1/``ticks`` s (differences of integer
+    timestamps stay exact this way: 10_000_000 ns / 1e9 is exactly 0.01 s).
+    """
+    t = raw / ticks
+    if t.size < 2:
+        if rate is None:
+            raise RecordingError(f"{label}: one sample cannot give a rate; pass rate=")
+        return rate, t, data, ()
+    dt = np.diff(raw) / ticks
+    bad = np.flatnonzero(dt <= 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        dup = int(np.count_nonzero(dt[bad] == 0))
+        raise RecordingError(
+            f"{label} {where(i)}: timestamp {t[i]:.9g} s (from the first sample) is not after "
+            f"the previous one ({where(i - 1)}, {t[i - 1]:.9g} s); {bad.size} interval(s) of "
+            f"{tname!r} are not increasing ({dup} duplicate, {bad.size - dup} backwards)")
+    step = float(np.median(dt))
+    est = 1.0 / step
+    if rate is None:
+        rate = est
+    elif abs(rate * step - 1.0) > 0.01:
+        warns.append(f"{label}: rate={rate:g} Hz disagrees with the timestamps (median interval "
+                     f"{step:.6g} s, i.e. {est:.6g} Hz) by {abs(rate * step - 1) * 100:.1f} %; "
+                     f"using rate={rate:g} Hz")
+    if not 1e-3 <= est <= 1e6:
+        warns.append(f"{label}: the timestamps give {est:.6g} Hz, implausible for an IMU; check "
+                     "time_unit or the time column")
+    gap = np.flatnonzero(dt > GAP_FACTOR * step)
+    if not gap.size:
+        return rate, t, data, ()
+    big = int(gap[np.argmax(dt[gap])])
+    summary = (f"{gap.size} gap(s) (intervals > {GAP_FACTOR} x the median {step:.6g} s, i.e. "
+               f"dropped samples); largest {dt[big]:.6g} s before {where(big + 1)} "
+               f"(t={t[big + 1]:.6g} s)")
+    if gap.size > 1:
+        summary += "; at " + ", ".join(f"{where(int(g) + 1)} ({dt[g]:.6g} s)"
+                                       for g in gap[:5]) + (", ..." if gap.size > 5 else "")
+    if gaps == "refuse":
+        raise RecordingError(f"{label}: {summary}. Pass gaps='split' (CLI --gaps split) to "
+                             "pool statistics over the gap-free segments, or gaps='fill' "
+                             "(--gaps fill) to insert linearly interpolated samples")
+    if gaps == "split":
+        cuts = [0, *(int(g) + 1 for g in gap), t.size]
+        segs = tuple((a, b) for a, b in itertools.pairwise(cuts))
+        warns.append(f"{label}: {summary}; split into {len(segs)} segments")
+        return rate, t, data, segs
+    missing = np.rint(dt[gap] / step).astype(np.int64) - 1
+    n_new = int(missing.sum())
+    if n_new > t.size:
+        raise RecordingError(f"{label}: {summary}; filling would insert {n_new} samples, more "
+                             f"than the {t.size} recorded; use gaps='split'")
+    pieces = [t[: gap[0] + 1]]
+    for g, m, nxt in zip(gap, missing, [*gap[1:], t.size - 1], strict=True):
+        frac = np.arange(1, m + 1) / (m + 1)
+        pieces += [t[g] + frac * dt[g], t[g + 1: nxt + 1]]
+    t_new = np.concatenate(pieces)
+    filled = np.empty((t_new.size, data.shape[1]))
+    for i in range(data.shape[1]):
+        filled[:, i] = np.interp(t_new, t, data[:, i])
+    warns.append(f"{label}: {summary}; inserted {n_new} linearly interpolated sample(s)")
+    return rate, t_new, filled, ()
+
+
+def _finish(data: np.ndarray, rate: float, names: list[str], kinds: list[str], units: list[str],
+            time: np.ndarray | None, warns: list[str], label: str,
+            segments: tuple[tuple[int, int], ...], stacklevel: int) -> Recording:
+    warns = warns + _checks.channel_warnings(data, names, label)
+    for w in warns:
+        _warnings.warn(w, RecordingWarning, stacklevel=stacklevel)
+    return Recording(rate_hz=rate, names=tuple(names), kinds=tuple(kinds), units=tuple(units),
+                     data=data, time=time, warnings=tuple(warns), source=label,
+                     segments=segments)
+
+
+def from_array(data: np.ndarray | Sequence[Sequence[float]] | Sequence[float], rate: float,
+               names: Sequence[str] | None = None,
+               kinds: Sequence[str] | Mapping[str, str] | None = None,
+               units: Sequence[str] | Mapping[str, str] | None = None, *,
+               min_samples: int = 16, source: str = "<array>") -> Recording:
+    """Build a validated :class:`Recording` from in-memory samples.
+
+    Parameters
+    ----------
+    data : array_like, shape (N, k) or (N,)
+        Samples; copied.
+    rate : float
+        Sample rate, Hz, finite and > 0.
+    names : sequence of str, optional
+        Channel names (unique); default ``c0, c1, ...``.
+    kinds : sequence or mapping of str, optional
+        Kind per channel; default from the name rules (``"other"`` when none matches).
+    units : sequence or mapping of str, optional
+        Unit per channel of ``data``, converted to SI; default SI (rad/s, m/s², ``"1"``).
+    min_samples : int
+        Fewer samples raise :class:`InsufficientDataError`.
+    source : str
+        Label stored in :attr:`Recording.source` and used in messages.
+
+    Raises
+    ------
+    InputError
+        Bad shape, names, kinds, units or rate, or NaN/inf values (the message names the
+        channel and the first row).
+    InsufficientDataError
+        Fewer than ``min_samples`` samples.
+    """
+    try:
+        arr = np.array(data, dtype=np.float64, order="C", copy=True)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{source}: data must be a numeric array: {exc}") from exc
+    if arr.ndim == 1:
+        arr = arr[:, None]
+    if arr.ndim != 2 or arr.shape[1] == 0:
+        raise InputError(f"{source}: data must have shape (N, k) or (N,), got {arr.shape}")
+    k = arr.shape[1]
+    if not _positive(rate):
+        raise InputError(f"{source}: rate must be a finite number > 0 Hz, got {rate!r}")
+    nms = [str(x) for x in names] if names is not None else [f"c{j}" for j in range(k)]
+    if len(nms) != k or len(set(nms)) != k:
+        raise InputError(f"{source}: names must be {k} unique strings, got {nms}")
+
+    def per_channel(spec: Sequence[str] | Mapping[str, str] | None, what: str) -> list[str | None]:
+        if spec is None:
+            return [None] * k
+        if isinstance(spec, Mapping):
+            unknown = set(spec) - set(nms)
+            if unknown:
+                raise InputError(f"{source}: {what} for unknown channel(s) {sorted(unknown)}; "
+                                 f"channels: {nms}")
+            return [spec.get(n) for n in nms]
+        if isinstance(spec, str) or len(spec) != k:
+            raise InputError(f"{source}: {what} must have one entry per channel ({k})")
+        return list(spec)
+
+    kds = [kd or infer_kind(n) for kd, n in zip(per_channel(kinds, "kinds"), nms, strict=True)]
+    bad = [kd for kd in kds if kd not in KINDS]
+    if bad:
+        raise InputError(f"{source}: unknown kind {bad[0]!r}; use one of {KINDS}")
+    si_units = []
+    for i, (u, kd, nm) in enumerate(zip(per_channel(units, "units"), kds, nms, strict=True)):
+        try:
+            si, factor = parse_unit(u if u is not None else SI_UNITS.get(kd, "1"), kd)
+        except InputError as exc:
+            raise InputError(f"{source}: channel {nm!r}: {exc}") from exc
+        si_units.append(si)
+        if factor != 1.0:
+            arr[:, i] *= factor
+    try:
+        _checks.check_finite(arr, nms, source, lambda r: f"row {r}")
+    except RecordingError as exc:
+        raise InputError(str(exc)) from None
+    _check_count(arr.shape[0], min_samples, source)
+    return _finish(arr, float(rate), nms, kds, si_units, None, [], source, (), 3)

@@ -1,0 +1,294 @@
+"""Job executors: where analyses run. The web app only talks to :class:`Executor`.
+
+* :class:`LocalExecutor` — a bounded set of worker processes on this machine, one fresh process
+  per job (forked from a pre-loaded forkserver), so a crashing or killed worker fails only its
+  own job and the service keeps serving. A worker dies with the server (no orphan keeps running
+  a job the restarted server re-runs), and one running past the job time limit is killed.
+* :class:`DaskExecutor` — sends jobs to a dask.distributed cluster (``--dask ADDRESS``). The
+  task gets the validated recording's bytes and returns the result files; this process writes
+  them and the database, so the cluster's workers need no shared disk and never touch SQLite.
+
+Both keep the job's state in the database up to date; a job that was queued or running when
+the server stopped is re-submitted on start (``submit(..., force=True)``).
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import queue
+import signal
+import threading
+import time
+from typing import Any, Protocol
+
+from imunoise.service.store import Store, new_id
+from imunoise.service.worker import DASK_TOPIC, local_job, remote_job, write_results
+
+__all__ = ["DaskExecutor", "Executor", "LocalExecutor", "QueueFullError", "make_executor"]
+
+log = logging.getLogger("imunoise.jobs")
+
+
+class QueueFullError(Exception):
+    """The executor accepts no more jobs right now."""
+
+
+class Executor(Protocol):
+    """Runs analysis jobs in the background."""
+
+    def submit(self, job_id: str, rec_id: str, *, force: bool = False) -> None:
+        """Start (or queue) a job; raise :class:`QueueFullError` when full (unless
+        ``force``: jobs re-submitted after a restart are never refused)."""
+
+    def shutdown(self) -> None:
+        """Stop accepting jobs and release resources; unfinished jobs stay queued/running in
+        the database and are re-run on the next start."""
+
+
+def _describe_exit(code: int | None) -> str:
+    if code is None:
+        return "worker process vanished"
+    if code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = f"signal {-code}"
+        return f"worker process was killed ({name}) while running this job"
+    return f"worker process exited with status {code} before finishing this job"
+
+
+class LocalExecutor:
+    """Up to ``workers`` concurrent worker processes fed from a queue of ``max_queue`` jobs.
+
+    ``job_timeout`` (s, 0 = none): a worker still running after that long is killed and its job
+    failed with a message saying so. ``context``: a multiprocessing context (default the
+    forkserver, pre-loaded with :mod:`service.worker`).
+    """
+
+    def __init__(self, store: Store, workers: int = 2, max_queue: int = 64,
+                 job_timeout: float = 0.0, context: Any = None) -> None:
+        self.store = store
+        self.workers = max(1, int(workers))
+        self.max_queue = max(1, int(max_queue))
+        self.job_timeout = float(job_timeout)
+        self._queue: queue.Queue[tuple[str, str]] = queue.Queue()
+        self._lock = threading.Lock()
+        self._ctx: Any = context
+        if self._ctx is None:
+            try:
+                self._ctx = mp.get_context("forkserver")
+                self._ctx.set_forkserver_preload(["imunoise.service.worker"])
+            except ValueError:  # pragma: no cover - platforms without forkserver
+                self._ctx = mp.get_context("spawn")
+        self._running: dict[str, tuple[Any, float]] = {}  # job id → (process, start time)
+        self._timed_out: set[str] = set()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._supervise, name="imunoise-jobs",
+                                        daemon=True)
+        self._thread.start()
+
+    def submit(self, job_id: str, rec_id: str, *, force: bool = False) -> None:
+        """Queue a job (non-blocking)."""
+        with self._lock:
+            if not force and self._queue.qsize() >= self.max_queue:
+                raise QueueFullError("the job queue is full")
+            self._queue.put((job_id, rec_id))
+
+    def _reap(self) -> None:
+        now = time.monotonic()
+        with self._lock:
+            running = list(self._running.items())
+        for job_id, (proc, started) in running:
+            if proc.is_alive():
+                if self.job_timeout > 0 and now - started > self.job_timeout \
+                        and job_id not in self._timed_out:
+                    self._timed_out.add(job_id)
+                    proc.kill()
+                continue
+            proc.join()
+            if job_id in self._timed_out:
+                self._timed_out.discard(job_id)
+                self.store.fail_if_unfinished(
+                    job_id, f"the job ran longer than the time limit of {self.job_timeout:g} s "
+                            "(IMUNOISE_JOB_TIMEOUT) and its worker process was killed")
+            elif proc.exitcode != 0:
+                self.store.fail_if_unfinished(job_id, _describe_exit(proc.exitcode))
+            else:  # exited cleanly: the job recorded its own outcome (or it is a bug)
+                self.store.fail_if_unfinished(job_id, "worker exited without a result")
+            with self._lock:
+                del self._running[job_id]
+
+    def _start(self, job_id: str, rec_id: str) -> None:
+        proc = self._ctx.Process(target=local_job,
+                                 args=(str(self.store.data_dir), job_id, rec_id, os.getpid()),
+                                 name=f"imunoise-job-{job_id[:8]}", daemon=True)
+        try:
+            proc.start()
+        except Exception as exc:  # e.g. out of processes or memory: fail this job, go on
+            log.exception("could not start a worker process for job %s", job_id)
+            self.store.fail_if_unfinished(job_id, f"could not start a worker process: {exc}")
+            return
+        with self._lock:
+            self._running[job_id] = (proc, time.monotonic())
+
+    def _supervise(self) -> None:
+        try:  # start the forkserver (imports numpy, scipy, imunoise) before the first job
+            from multiprocessing import forkserver
+
+            if self._ctx.get_start_method() == "forkserver":
+                forkserver.ensure_running()
+        except Exception:  # pragma: no cover - the first job starts it then
+            log.exception("could not pre-start the forkserver")
+        while not self._stop.is_set():
+            try:
+                self._reap()
+                if len(self._running) >= self.workers:
+                    self._stop.wait(0.02)
+                    continue
+                try:
+                    job_id, rec_id = self._queue.get(timeout=0.02)
+                except queue.Empty:
+                    continue
+                self._start(job_id, rec_id)
+            except Exception:  # the supervisor must survive anything (e.g. a locked database)
+                log.exception("job supervisor error")
+                self._stop.wait(0.5)
+
+    def running_pids(self) -> dict[str, int]:
+        """Process ids of the running jobs (for tests and operators)."""
+        with self._lock:
+            return {j: p.pid for j, (p, _) in self._running.items() if p.pid is not None}
+
+    def shutdown(self) -> None:
+        """Stop the supervisor and the running workers (their jobs stay "running" in the
+        database, so they are re-run on the next start)."""
+        self._stop.set()
+        self._thread.join(timeout=5)
+        with self._lock:
+            procs = [p for p, _ in self._running.values()]
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
+        for proc in procs:
+            proc.join(timeout=5)
+
+
+class DaskExecutor:
+    """Jobs on a dask.distributed cluster; at most ``max_queue`` unfinished at a time.
+
+    One thread of this process does everything that touches the disk or the database: it reads
+    the recording, sends it to the cluster (``scatter``), and records the events (started,
+    progress) and the outcomes that the cluster reports.
+    """
+
+    def __init__(self, store: Store, address: str, max_queue: int = 64) -> None:
+        from distributed import Client
+
+        self.store = store
+        self.max_queue = max(1, int(max_queue))
+        self.client = Client(address, timeout="10s", set_as_default=False)
+        self._lock = threading.Lock()
+        self._pending: dict[str, Any] = {}  # job id → its future (None until sent)
+        self._work: queue.Queue[tuple[str, Any, Any] | None] = queue.Queue()
+        self._closing = False
+        self.client.subscribe_topic(DASK_TOPIC, self._on_event)
+        self._thread = threading.Thread(target=self._run, name="imunoise-dask", daemon=True)
+        self._thread.start()
+
+    def submit(self, job_id: str, rec_id: str, *, force: bool = False) -> None:
+        """Send a job to the cluster (non-blocking)."""
+        with self._lock:
+            if not force and len(self._pending) >= self.max_queue:
+                raise QueueFullError("the dask job queue is full")
+            self._pending[job_id] = None
+        self._work.put(("submit", job_id, rec_id))
+
+    def _on_event(self, event: tuple[float, Any]) -> None:  # on the client's event loop
+        msg = event[1]
+        if isinstance(msg, dict) and isinstance(msg.get("job"), str):
+            self._work.put(("event", msg["job"], msg))
+
+    def _run(self) -> None:
+        while True:
+            item = self._work.get()
+            if item is None:
+                return
+            kind, job_id, arg = item
+            try:
+                if kind == "submit":
+                    self._send(job_id, arg)
+                elif kind == "event":
+                    if arg.get("started"):
+                        self.store.start_job(job_id)
+                    elif isinstance(arg.get("progress"), int | float):
+                        self.store.set_progress(job_id, float(arg["progress"]))
+                elif kind == "done":
+                    self._record(job_id, arg)
+            except Exception as exc:
+                log.exception("dask executor: %s of job %s", kind, job_id)
+                if kind != "event":
+                    self.store.fail_if_unfinished(job_id, f"internal error: "
+                                                          f"{type(exc).__name__}: {exc}")
+                    with self._lock:
+                        self._pending.pop(job_id, None)
+
+    def _send(self, job_id: str, rec_id: str) -> None:
+        data = self.store.data_path(rec_id).read_bytes()
+        try:
+            [blob] = self.client.scatter([data], hash=False)
+            fut = self.client.submit(remote_job, job_id, blob, pure=False, retries=0,
+                                     key=f"imunoise-{job_id}-{new_id()[:8]}")
+        except Exception as exc:
+            with self._lock:
+                self._pending.pop(job_id, None)
+            self.store.fail_if_unfinished(job_id, f"could not send the job to the dask "
+                                                  f"scheduler: {type(exc).__name__}: {exc}")
+            return
+        with self._lock:
+            self._pending[job_id] = (fut, blob)
+        fut.add_done_callback(lambda f: self._work.put(("done", job_id, (rec_id, f))))
+
+    def _record(self, job_id: str, arg: tuple[str, Any]) -> None:
+        rec_id, fut = arg
+        with self._lock:
+            entry = self._pending.pop(job_id, None)
+        if fut.status == "finished":
+            out = fut.result()
+            if out.get("status") == "succeeded":
+                self.store.start_job(job_id)  # in case the "started" event was lost
+                write_results(self.store, rec_id, out["files"])
+                self.store.finish_job(job_id, "succeeded")
+            else:
+                self.store.finish_job(job_id, "failed", str(out.get("error")))
+        elif fut.status == "cancelled":
+            if not self._closing:  # on shutdown the job stays unfinished: re-run on start
+                self.store.fail_if_unfinished(job_id, "the dask task was cancelled (the "
+                                                      "connection to the scheduler was lost?)")
+        else:
+            exc = fut.exception()
+            name = type(exc).__name__
+            if name == "KilledWorker":
+                msg = f"the dask worker running this job died ({name}: {exc})"
+            else:
+                msg = f"dask task failed: {name}: {exc}"
+            self.store.fail_if_unfinished(job_id, msg)
+        if entry:
+            for f in entry:
+                f.release()
+
+    def shutdown(self) -> None:
+        """Stop the recording thread and close the client (the cluster keeps running)."""
+        self._closing = True
+        self._work.put(None)
+        self._thread.join(timeout=10)
+        self.client.close()
+
+
+def make_executor(store: Store, workers: int, max_queue: int, dask_scheduler: str | None,
+                  job_timeout: float = 0.0) -> LocalExecutor | DaskExecutor:
+    """The executor the settings ask for."""
+    if dask_scheduler:
+        return DaskExecutor(store, dask_scheduler, max_queue)
+    return LocalExecutor(store, workers, max_queue, job_timeout)

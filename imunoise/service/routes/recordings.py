@@ -1,0 +1,320 @@
+"""/recordings: upload (multipart or raw body), list, metadata, delete, results."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import shutil
+import warnings
+from pathlib import Path
+from typing import Any
+
+from fastapi import APIRouter, Depends, HTTPException, Request
+from fastapi.responses import FileResponse, JSONResponse, Response
+from starlette.concurrency import run_in_threadpool
+from starlette.datastructures import UploadFile
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from imunoise import recording
+from imunoise.errors import ImunoiseError, UnsupportedFormatError
+from imunoise.service.deps import BodyTooLarge, executor_of, require_token, settings_of, store_of
+from imunoise.service.jobs import QueueFullError
+from imunoise.service.schemas import Created, RecordingInfo
+from imunoise.service.store import new_id
+from imunoise.service.worker import save_validated
+
+router = APIRouter(tags=["recordings"])
+
+#: Loader options accepted as form fields (multipart) or query parameters (raw body).
+OPTIONS = ("rate", "time_column", "time_unit", "columns", "gyro_unit", "accel_unit", "units",
+           "kinds", "gaps", "name")
+_SUFFIXES = (".csv", ".tsv", ".txt", ".dat", ".npy", ".npz")
+_CONTENT_TYPES = {"text/csv": ".csv", "text/tab-separated-values": ".tsv",
+                  "text/plain": ".txt", "application/x-npy": ".npy",
+                  "application/x-npz": ".npz"}
+_ID = re.compile(r"^[0-9a-f]{32}$")
+_INDEX = re.compile(r"[0-9]+")  # ASCII digits only: str.isdigit() also accepts '²', '①', ...
+#: The multipart parser's own cap on a text field, as a multiple of the per-field limit: fields
+#: up to it are measured and named in the 422; longer ones are cut off by the parser.
+_PARSER_SLACK = 16
+#: Rooted paths: '/x', a backslash, '~/x', 'C:\\x', 'C:/x'.
+_ROOTED = re.compile(r"^(?:[/\\]|~[/\\]|[A-Za-z]:[/\\])")
+
+
+def _file_suffix(filename: str) -> str:
+    name = filename.lower()
+    return "".join(Path(name).suffixes[-2:]) if name.endswith(".gz") else Path(name).suffix
+
+
+def _suffix(filename: str | None, content_type: str | None, fmt: str | None) -> str:
+    expected = f"expected {', '.join(_SUFFIXES)} (optionally .gz)"
+    mime = (content_type or "").split(";")[0].strip().lower()
+    if fmt:
+        s = "." + fmt.lower().lstrip(".")
+    elif filename:
+        s = _file_suffix(filename)
+        if not s:
+            if mime not in _CONTENT_TYPES:
+                raise HTTPException(415, f"file name {filename!r} has no suffix and its content "
+                                         f"type {mime or 'none'!r} is not a recording type: "
+                                         f"{expected}")
+            s = _CONTENT_TYPES[mime]
+    else:
+        s = _CONTENT_TYPES.get(mime, ".csv")
+    base = s[:-3] if s.endswith(".gz") else s
+    if base not in _SUFFIXES:
+        raise HTTPException(415, f"unsupported file type {s!r}: {expected}")
+    return s
+
+
+def _check_name(value: str, what: str, *, allow_slash: bool) -> str:
+    """Refuse a path-like or control-character name (the stored files never use it).
+
+    A display name may contain '/' (``"gyro 1/2"``, ``"</b>"``); it is refused when it reads as
+    a path: absolute, with a drive letter, or with a '.' or '..' component. A file name must
+    not contain any separator at all (browsers send the base name only).
+    """
+    if any(ord(c) < 32 or ord(c) == 127 for c in value):
+        raise HTTPException(422, f"{what}: control characters (NUL, newline, ...) are not "
+                                 f"allowed in {value!r}")
+    parts = re.split(r"[/\\]", value)
+    path_like = (
+        (not allow_slash and len(parts) > 1)
+        or _ROOTED.match(value) is not None
+        or any(p.strip() in (".", "..") for p in parts)
+    )
+    if path_like:
+        raise HTTPException(422, f"{what}: {value!r} looks like a path; give a plain name")
+    return value
+
+
+def _pairs(text: str | None, what: str) -> dict[str, str] | None:
+    if text is None or text == "":
+        return None
+    out = {}
+    for part in text.split(","):
+        if "=" not in part:
+            raise HTTPException(422, f"{what}: expected NAME=VALUE pairs, got {part!r}")
+        k, v = part.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def _index_or_name(text: str) -> int | str:
+    """A column given as a 0-based index (ASCII digits) or by name."""
+    text = text.strip()
+    return int(text) if _INDEX.fullmatch(text) else text
+
+
+def _loader_kwargs(opts: dict[str, str]) -> dict[str, Any]:
+    kw: dict[str, Any] = {}
+    if opts.get("rate"):
+        try:
+            kw["rate"] = float(opts["rate"])
+        except ValueError:
+            raise HTTPException(422, f"rate: expected a number of Hz, got "
+                                     f"{opts['rate']!r}") from None
+    for key in ("time_unit", "gyro_unit", "accel_unit", "gaps"):
+        if opts.get(key):
+            kw[key] = opts[key]
+    if opts.get("time_column"):
+        kw["time_column"] = _index_or_name(opts["time_column"])
+    if opts.get("columns"):
+        kw["columns"] = [_index_or_name(c) for c in opts["columns"].split(",") if c.strip()]
+    kw["units"] = _pairs(opts.get("units"), "units")
+    kw["kinds"] = _pairs(opts.get("kinds"), "kinds")
+    return kw
+
+
+def _validate(path: Path, kw: dict[str, Any], max_columns: int, max_rows: int) -> Any:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the findings are in rec.warnings
+        rec = recording.load(path, **kw)
+    if rec.n_channels > max_columns:
+        raise HTTPException(422, f"{rec.n_channels} channels: at most {max_columns} accepted")
+    if rec.n_samples > max_rows:
+        raise HTTPException(422, f"{rec.n_samples} rows: at most {max_rows} accepted")
+    return rec
+
+
+async def _receive_upload(request: Request, tmp: Path, max_field: int) -> tuple[str, str, dict]:
+    """Store the uploaded bytes at ``tmp``; returns (suffix, display name, options)."""
+    ctype = request.headers.get("content-type", "")
+    opts: dict[str, str] = {}
+    if ctype.lower().startswith("multipart/form-data"):
+        try:
+            form = await request.form(max_files=1, max_fields=len(OPTIONS) + 2,
+                                      max_part_size=_PARSER_SLACK * max_field)
+        except BodyTooLarge:
+            raise  # BodyLimit answers 413
+        except StarletteHTTPException as exc:  # the parser's limits and syntax errors
+            msg = str(exc.detail)
+            if "exceeded maximum size" in msg:
+                msg = (f"a form field is too long: more than {_PARSER_SLACK * max_field} bytes; "
+                       f"each form field is limited to {max_field} bytes")
+            raise HTTPException(422, f"malformed multipart body: {msg}") from None
+        except Exception as exc:  # malformed multipart
+            raise HTTPException(422, f"malformed multipart body: {exc}") from None
+        upload = form.get("file")
+        if not isinstance(upload, UploadFile):
+            raise HTTPException(422, "multipart upload needs a file field named 'file'")
+        for key, value in form.multi_items():
+            if key == "file":
+                continue
+            if key not in OPTIONS:
+                raise HTTPException(422, f"unknown form field {key!r}; expected file, "
+                                         f"{', '.join(OPTIONS)}")
+            if not isinstance(value, str):
+                raise HTTPException(422, f"form field {key!r} must be text")
+            size = len(value.encode("utf-8"))
+            if size > max_field:
+                raise HTTPException(422, f"form field {key!r} is too long: {size} bytes, at "
+                                         f"most {max_field}")
+            opts[key] = value
+        filename = upload.filename or ""
+        if filename:
+            _check_name(filename, "file name", allow_slash=False)
+        suffix = _suffix(filename, upload.content_type, None)
+        with open(tmp, "wb") as out:
+            await run_in_threadpool(shutil.copyfileobj, upload.file, out, 1 << 20)
+        await upload.close()
+        name = opts.get("name") or filename or "upload"
+    else:
+        for key, value in request.query_params.multi_items():
+            if key not in (*OPTIONS, "format"):
+                raise HTTPException(422, f"unknown query parameter {key!r}; expected "
+                                         f"{', '.join((*OPTIONS, 'format'))}")
+            size = len(value.encode("utf-8"))
+            if size > max_field:
+                raise HTTPException(422, f"query parameter {key!r} is too long: {size} bytes, "
+                                         f"at most {max_field}")
+            opts[key] = value
+        suffix = _suffix(None, ctype, opts.pop("format", None))
+        with open(tmp, "wb") as out:
+            async for chunk in request.stream():
+                out.write(chunk)
+        name = opts.get("name") or "upload"
+    _check_name(name, "name", allow_slash=True)
+    return suffix, name[:200], opts
+
+
+@router.post("/recordings", status_code=201, response_model=Created,
+             dependencies=[Depends(require_token)])
+async def upload_recording(request: Request) -> Created:
+    """Upload a static recording (multipart field ``file`` or a raw body); analysis starts."""
+    store, settings = store_of(request), settings_of(request)
+    if store.count_active() >= settings.max_queue:
+        raise HTTPException(503, "the analysis queue is full; retry later",
+                            headers={"Retry-After": "5"})
+    tmp = store.tmp_path()
+    try:
+        suffix, name, opts = await _receive_upload(request, tmp, settings.max_form_bytes)
+        if tmp.stat().st_size == 0:
+            raise HTTPException(422, "empty upload: the file has no content")
+        rec_id, job_id = new_id(), new_id()
+        upload = store.upload_path(rec_id, suffix)
+        tmp.replace(upload)
+        try:
+            rec = await run_in_threadpool(_validate, upload, _loader_kwargs(opts),
+                                          settings.max_columns, settings.max_rows)
+        except UnsupportedFormatError as exc:
+            upload.unlink(missing_ok=True)
+            raise HTTPException(415, str(exc).replace(upload.name, "upload")) from None
+        except ImunoiseError as exc:
+            upload.unlink(missing_ok=True)
+            raise HTTPException(422, str(exc).replace(upload.name, "upload")) from None
+        except BaseException:
+            upload.unlink(missing_ok=True)
+            raise
+        rec = dataclasses.replace(rec, source=name)  # the display name, not the stored file's
+        await run_in_threadpool(save_validated, rec, store.data_path(rec_id))
+        meta = rec.to_dict()
+        store.add_recording(rec_id, name, str(upload), meta, {}, job_id)
+        try:
+            executor_of(request).submit(job_id, rec_id)
+        except QueueFullError:
+            store.delete_recording(rec_id)
+            raise HTTPException(503, "the analysis queue is full; retry later",
+                                headers={"Retry-After": "5"}) from None
+        return Created(id=rec_id, job_id=job_id)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _existing(request: Request, rec_id: str) -> dict[str, Any]:
+    if not _ID.match(rec_id):
+        raise HTTPException(404, f"no recording {rec_id!r}")
+    info = store_of(request).get_recording(rec_id)
+    if info is None:
+        raise HTTPException(404, f"no recording {rec_id!r}")
+    return info
+
+
+@router.get("/recordings", response_model=list[RecordingInfo])
+def list_recordings(request: Request) -> list[dict[str, Any]]:
+    """All stored recordings, newest first."""
+    return store_of(request).list_recordings()
+
+
+@router.get("/recordings/{rec_id}", response_model=RecordingInfo)
+async def get_recording(rec_id: str, request: Request) -> dict[str, Any]:
+    """A recording's metadata and loader warnings."""
+    return _existing(request, rec_id)
+
+
+@router.delete("/recordings/{rec_id}", status_code=204, dependencies=[Depends(require_token)])
+def delete_recording(rec_id: str, request: Request) -> Response:
+    """Delete a recording and its results (409 while its analysis runs)."""
+    info = _existing(request, rec_id)
+    if info["job"] and info["job"]["status"] in ("queued", "running"):
+        raise HTTPException(409, "the recording's analysis is still "
+                                 f"{info['job']['status']}; delete it when it has finished")
+    store_of(request).delete_recording(rec_id)
+    return Response(status_code=204)
+
+
+def _result(request: Request, rec_id: str, filename: str) -> Path:
+    info = _existing(request, rec_id)
+    job = info["job"]
+    if job is None or job["status"] != "succeeded":
+        status = "missing" if job is None else job["status"]
+        detail = f"the analysis is {status}"
+        if job is not None and job["status"] == "running":
+            detail += f" ({100 * job['progress']:.0f} %)"
+        if job is not None and job["error"]:
+            detail += f": {job['error']}"
+        raise HTTPException(409, detail)
+    path = store_of(request).result_dir(rec_id) / filename
+    if not path.exists():
+        raise HTTPException(404, f"{filename} is not available for this recording")
+    return path
+
+
+@router.get("/recordings/{rec_id}/analysis")
+async def get_analysis(rec_id: str, request: Request) -> Response:
+    """The ``imunoise analyze --json`` document of the recording.
+
+    Served from the event loop (a small file read; no thread hops), which keeps p95 latency
+    low under many concurrent clients.
+    """
+    path = _result(request, rec_id, "analysis.json")
+    return Response(path.read_bytes(), media_type="application/json")
+
+
+@router.get("/recordings/{rec_id}/report")
+def get_report(rec_id: str, request: Request) -> FileResponse:
+    """The self-contained HTML report."""
+    return FileResponse(_result(request, rec_id, "report.html"),
+                        media_type="text/html; charset=utf-8")
+
+
+@router.get("/recordings/{rec_id}/kalibr.yaml")
+def get_kalibr(rec_id: str, request: Request) -> FileResponse:
+    """Kalibr's imu.yaml from the analysis."""
+    return FileResponse(_result(request, rec_id, "kalibr.yaml"),
+                        media_type="application/yaml")
+
+
+def not_found_json(detail: str) -> JSONResponse:
+    """A 404 JSON response."""
+    return JSONResponse({"detail": detail}, status_code=404)

@@ -1,0 +1,205 @@
+"""The analysis job, run in a worker process (local pool or a dask worker).
+
+A local job (:func:`run_job`, in a worker process forked by the LocalExecutor) reads the
+validated recording from the data directory, runs the same pipeline as ``imunoise analyze``,
+writes the analysis JSON, the HTML report and Kalibr's imu.yaml atomically, and records progress
+and the outcome in the database. A dask job (:func:`remote_job`) gets the recording's bytes and
+returns the files: dask workers need neither the data directory nor the SQLite database (which
+must stay on a local disk), the server's executor writes both.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from imunoise import pipeline as analysis
+from imunoise import recording, report
+from imunoise.errors import ImunoiseError
+from imunoise.service.store import Store, atomic_write
+
+__all__ = ["analyze_files", "load_validated", "local_job", "remote_job", "run_job",
+           "save_validated", "write_results"]
+
+
+def save_validated(rec: Any, path: Path) -> None:
+    """Write a Recording (SI data and metadata) as a pickle-free .npz, atomically."""
+    import io
+
+    buf = io.BytesIO()
+    np.savez(buf, data=np.asarray(rec.data), rate_hz=np.asarray(rec.rate_hz),
+             names=np.asarray(rec.names, dtype=str), kinds=np.asarray(rec.kinds, dtype=str),
+             units=np.asarray(rec.units, dtype=str),
+             segments=np.asarray(rec.segments, dtype=np.int64).reshape(-1, 2),
+             warnings=np.asarray(rec.warnings, dtype=str), source=np.asarray(rec.source))
+    atomic_write(path, buf.getvalue())
+
+
+def load_validated(src: Path | bytes) -> Any:
+    """Read a Recording written by :func:`save_validated` (a path or the file's bytes)."""
+    import io
+    import warnings
+
+    with np.load(io.BytesIO(src) if isinstance(src, bytes) else src, allow_pickle=False) as z:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the loader's warnings were kept in the file
+            rec = recording.from_array(z["data"], float(z["rate_hz"]),
+                                       names=list(z["names"]), kinds=list(z["kinds"]),
+                                       units=list(z["units"]), source=str(z["source"]))
+        segs = tuple((int(a), int(b)) for a, b in z["segments"])
+        return dataclasses.replace(rec, segments=segs, warnings=tuple(str(w) for w in
+                                                                       z["warnings"]))
+
+
+#: The result files of an analysis job, in the order they are written.
+RESULT_FILES = ("analysis.json", "report.html", "kalibr.yaml")
+
+
+def analyze_files(rec: Any, progress: Callable[[float], None] | None = None
+                  ) -> dict[str, bytes]:
+    """The analysis of a recording as result files (name → bytes); raises ImunoiseError.
+
+    ``kalibr.yaml`` is absent when the recording has no gyro/accel channel.
+    """
+    an = analysis.analyze(rec, progress=progress)
+    files = {"analysis.json": json.dumps(an.to_dict(), allow_nan=False,
+                                         ensure_ascii=False).encode("utf-8"),
+             "report.html": report.render(an).encode("utf-8")}
+    try:
+        files["kalibr.yaml"] = analysis.kalibr_yaml(an).encode("utf-8")
+    except ImunoiseError:
+        pass  # no gyro/accel channel: no imu.yaml (the endpoint says so)
+    return files
+
+
+def write_results(store: Store, rec_id: str, files: dict[str, bytes]) -> None:
+    """Write the result files atomically (a file of an earlier run not produced now goes)."""
+    rdir = store.result_dir(rec_id)
+    for name in RESULT_FILES:
+        if name in files:
+            atomic_write(rdir / name, files[name])
+        else:
+            (rdir / name).unlink(missing_ok=True)
+
+
+def _describe_error(exc: BaseException) -> str:
+    if isinstance(exc, ImunoiseError):
+        return str(exc)
+    return f"internal error: {type(exc).__name__}: {exc}"  # a bug must fail the job, not hang it
+
+
+def _throttled(report_progress: Callable[[float], None],
+               every_s: float = 0.2) -> Callable[[float], None]:
+    last = [0.0]
+
+    def progress(frac: float) -> None:
+        now = time.monotonic()
+        if now - last[0] > every_s:
+            last[0] = now
+            report_progress(min(0.99, frac))
+    return progress
+
+
+def run_job(data_dir: str, job_id: str, rec_id: str) -> str:
+    """Run one analysis job against the data directory and its database.
+
+    Returns the final status ("succeeded" or "failed"), or "skipped" when the job was not
+    queued any more (another worker took it, or it has finished).
+    """
+    store = Store(Path(data_dir))
+    try:
+        if not store.start_job(job_id):
+            return "skipped"
+        try:
+            rec = load_validated(store.data_path(rec_id))
+            files = analyze_files(rec, _throttled(lambda f: store.set_progress(job_id, f)))
+            write_results(store, rec_id, files)
+        except Exception as exc:
+            store.finish_job(job_id, "failed", _describe_error(exc))
+            return "failed"
+        store.finish_job(job_id, "succeeded")
+        return "succeeded"
+    finally:
+        store.close()
+
+
+def _exit_with(server_pid: int) -> None:
+    """End this worker process as soon as the server process ``server_pid`` is gone.
+
+    (The forkserver cannot do it: it outlives the server while any worker runs.) So a killed
+    server leaves no orphan running a job that the restarted server runs again.
+    """
+    import os
+    import select
+    import threading
+
+    try:
+        fd: int | None = os.pidfd_open(server_pid)
+    except ProcessLookupError:
+        os._exit(1)  # already gone
+    except (AttributeError, OSError):  # pragma: no cover - no pidfd (not Linux >= 5.3)
+        fd = None
+
+    def watch() -> None:
+        if fd is not None:
+            select.select([fd], [], [])  # readable once the process has exited
+        else:  # pragma: no cover
+            while True:
+                time.sleep(0.5)
+                try:
+                    os.kill(server_pid, 0)
+                except ProcessLookupError:
+                    break
+                except PermissionError:
+                    pass
+        os._exit(1)
+
+    threading.Thread(target=watch, name="imunoise-server-watch", daemon=True).start()
+
+
+def local_job(data_dir: str, job_id: str, rec_id: str, server_pid: int) -> None:
+    """Entry point of a LocalExecutor worker process (see :func:`run_job`)."""
+    _exit_with(server_pid)
+    run_job(data_dir, job_id, rec_id)
+
+
+#: dask event topic of the remote jobs' progress messages.
+DASK_TOPIC = "imunoise-jobs"
+
+
+def remote_job(job_id: str, npz: bytes) -> dict[str, Any]:
+    """A job on a dask worker: needs neither the data directory nor the database.
+
+    Takes the validated recording's .npz bytes and returns ``{"status": "succeeded", "files":
+    {...}}`` or ``{"status": "failed", "error": ...}``; progress goes to the scheduler as events
+    on :data:`DASK_TOPIC` (``{"job": id, "started": true}``, ``{"job": id, "progress": f}``),
+    which the server's executor records.
+    """
+    try:
+        from distributed import get_worker
+
+        worker: Any = get_worker()
+    except (ImportError, ValueError):  # called outside a dask worker (tests)
+        worker = None
+
+    def event(msg: dict[str, Any]) -> None:
+        if worker is not None:
+            try:
+                worker.log_event(DASK_TOPIC, msg)
+            except Exception:  # pragma: no cover - progress is best effort
+                pass
+
+    event({"job": job_id, "started": True})
+    try:
+        rec = load_validated(npz)
+        files = analyze_files(rec, _throttled(lambda f: event({"job": job_id, "progress": f}),
+                                              every_s=0.5))
+    except Exception as exc:
+        return {"status": "failed", "error": _describe_error(exc)}
+    return {"status": "succeeded", "files": files}
