@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from imunoise import constants as _c
 from imunoise.errors import InputError
+from imunoise.geo import kernels as _k
 
 __all__ = [
     "ECEF_TO_LLA_METHODS",
@@ -105,17 +106,11 @@ def _vec3(name: str, x: ArrayLike) -> Array:
     return a
 
 
-def _rn(s: Array) -> Array:
-    return _A / np.sqrt(1.0 - _E2 * s * s)  # eq. 183
-
-
-def _rm(s: Array) -> Array:
-    return _A * (1.0 - _E2) / (1.0 - _E2 * s * s) ** 1.5  # eq. 187
 
 
 def _lla2ecef(lat: Array, lon: Array, h: Array) -> Array:
     s, c = np.sin(lat), np.cos(lat)
-    rn = _rn(s)
+    rn = _k.prime_vertical_radius_u(lat)
     return np.stack([(rn + h) * c * np.cos(lon), (rn + h) * c * np.sin(lon),
                      (rn * (1.0 - _E2) + h) * s], axis=-1)  # eq. 182
 
@@ -164,27 +159,16 @@ def _lat_bowring(xi: Array, z: Array) -> Array:
     # Inside the evolute (≈ 43 km of the centre) the denominator can turn ≤ 0: clamp to 0,
     # which keeps lat in [−π/2, π/2].
     den = np.maximum(xi - _E2 * _A * cz**3, 0.0)
-    return np.arctan2(z + _EP2 * _B * sz**3, den)
+    return np.asarray(np.arctan2(z + _EP2 * _B * sz**3, den))
 
 
 def gravity_and_gradient(lat: ArrayLike, h: ArrayLike) -> tuple[Array, Array, Array]:
     """Normal gravity g (m/s²), ∂g/∂lat (m/s²/rad) and ∂g/∂h (1/s²); no input checks.
 
-    Somigliana's closed form on the ellipsoid, ``γ0 = γ_e (1 + k sin²lat)/sqrt(1 − e² sin²lat)``,
-    times the NIMA TR8350.2 eq. 4-3 height series ``1 − (2/a)(1 + f + m − 2f sin²lat) h +
-    3h²/a²``. Used by :mod:`imunoise.nav.error_model`.
+    Somigliana's closed form times the NIMA TR8350.2 eq. 4-3 height series: the compiled
+    :func:`imunoise.geo.kernels.gravity_and_gradient`, elementwise over broadcast arrays.
     """
-    lat, h = np.asarray(lat, dtype=np.float64), np.asarray(h, dtype=np.float64)
-    s, c = np.sin(lat), np.cos(lat)
-    d = 1.0 - _E2 * s * s
-    g0 = _GE * (1.0 + _K * s * s) / np.sqrt(d)
-    dg0 = _GE * s * c * (2.0 * _K / np.sqrt(d) + (1.0 + _K * s * s) * _E2 / d**1.5)
-    lin = 2.0 / _A * (1.0 + _F + _WGS84_M - 2.0 * _F * s * s)
-    br = 1.0 - lin * h + 3.0 * h * h / _A**2
-    g = g0 * br
-    dg_dlat = dg0 * br + g0 * (8.0 * _F * s * c / _A) * h
-    dg_dh = g0 * (-lin + 6.0 * h / _A**2)
-    return np.asarray(g), np.asarray(dg_dlat), np.asarray(dg_dh)
+    return _k.gravity_and_gradient_u(np.asarray(lat, np.float64), np.asarray(h, np.float64))
 
 
 # --------------------------------------------------------------------------- radii, LLA ↔ ECEF
@@ -195,7 +179,7 @@ def prime_vertical_radius(lat: ArrayLike) -> Array:
 
     Groves (2013) calls it R_E; it is the length of the normal from the surface to the z-axis.
     """
-    return np.asarray(_rn(np.sin(_lat("lat", lat))))
+    return np.asarray(_k.prime_vertical_radius_u(_lat("lat", lat)))
 
 
 def meridian_radius(lat: ArrayLike) -> Array:
@@ -203,7 +187,7 @@ def meridian_radius(lat: ArrayLike) -> Array:
 
     Groves (2013) calls it R_N. ``lat``: geodetic latitude, rad, any shape; returns that shape.
     """
-    return np.asarray(_rm(np.sin(_lat("lat", lat))))
+    return np.asarray(_k.meridian_radius_u(_lat("lat", lat)))
 
 
 def lla_to_ecef(lat: ArrayLike, lon: ArrayLike, h: ArrayLike) -> Array:
@@ -392,7 +376,8 @@ def _transport(lat: ArrayLike, h: ArrayLike, v: ArrayLike, name: str,
     la, hh, vn, ve = np.broadcast_arrays(_lat("lat", lat), _real("h", h), vv[..., order[0]],
                                          vv[..., order[1]])
     s = np.sin(la)
-    rmh, rnh = _rm(s) + hh, _rn(s) + hh
+    rmh = _k.meridian_radius_u(la) + hh
+    rnh = _k.prime_vertical_radius_u(la) + hh
     if np.any(rmh <= 0.0):
         raise InputError("h: the transport rate needs R_M + h > 0 (h above the curvature "
                          f"centres), got h = {float(hh[rmh <= 0.0].ravel()[0])!r} m")

@@ -38,7 +38,8 @@ from imunoise.constants import (
 
 __all__ = ["M_NIMA", "earth_rate_n", "gravity_and_gradient", "gravity_and_gradient_u",
            "gravity_ecef", "lat_h", "meridian_radius_u", "normal_gravity", "normal_gravity_u",
-           "prime_vertical_radius_u", "radii", "radii_h", "transport_rate_n"]
+           "prime_vertical_radius_u", "radii", "radii_h", "transport_rate_n",
+           "transport_rate_sc"]
 
 _A, _E2, _F, _W = WGS84_A, WGS84_E2, WGS84_F, OMEGA_EARTH
 _GE, _K = WGS84_GAMMA_E, WGS84_SOMIGLIANA_K
@@ -96,7 +97,14 @@ def transport_rate_n(lat: float, h: float, v_n: np.ndarray
                      ) -> tuple[float, float, float]:  # pragma: no cover - compiled
     """ω_en in NED, ``(v_E/(R_N+h), −v_N/(R_M+h), −v_E tan L/(R_N+h))``, rad/s (v_n: NED m/s)."""
     rmh, rnh = radii_h(lat, h)
-    return v_n[1] / rnh, -v_n[0] / rmh, -v_n[1] * math.sin(lat) / (math.cos(lat) * rnh)
+    return transport_rate_sc(math.sin(lat), math.cos(lat), rmh, rnh, v_n[0], v_n[1])
+
+
+@njit(cache=True, inline="always")
+def transport_rate_sc(s: float, c: float, rmh: float, rnh: float, vn: float,
+                      ve: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """:func:`transport_rate_n` from sin L, cos L, R_M + h, R_N + h (m) and v_N, v_E (m/s)."""
+    return ve / rnh, -vn / rmh, -ve * s / (c * rnh)
 
 
 @njit(cache=True)

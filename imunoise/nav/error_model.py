@@ -44,16 +44,14 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm
 
 from imunoise.constants import (
     DEG,
     OMEGA_EARTH,
-    WGS84_A,
     WGS84_E2,
 )
 from imunoise.errors import InputError
-from imunoise.geo.earth import gravity_and_gradient as _earth_gravity_and_gradient
+from imunoise.geo import kernels as _kernels
 from imunoise.noise.discrete import (
     AxisDiscrete,
     DiscreteGM,
@@ -64,6 +62,7 @@ from imunoise.noise.discrete import (
     sensor_discrete,
     sensor_terms,
 )
+from imunoise.noise.discretize import discretize, van_loan
 from imunoise.noise.models import GaussMarkov, NoiseModel
 from imunoise.serialize import JsonMixin
 
@@ -87,9 +86,9 @@ _SF = tuple(f"{p}_{a}" for p in ("sa", "sg") for a in "xyz")
 def _gravity_and_gradient(lat: float, h: float) -> tuple[float, float, float]:
     """Normal gravity g (m/s²), ∂g/∂L (m/s²/rad) and ∂g/∂h (1/s²) (Somigliana + NIMA 4-3).
 
-    The model lives in :mod:`imunoise.geo.earth`; this wrapper returns plain floats.
+    The compiled :func:`imunoise.geo.kernels.gravity_and_gradient`, on plain floats.
     """
-    g, dg_dlat, dg_dh = _earth_gravity_and_gradient(lat, h)
+    g, dg_dlat, dg_dh = _kernels.gravity_and_gradient(float(lat), float(h))
     return float(g), float(dg_dlat), float(dg_dh)
 
 
@@ -122,8 +121,7 @@ def _earth(lat: float, h: float) -> tuple[float, float, float, float, float, flo
     """sin L, cos L, R_M, R_N, R_M + h, R_N + h and 1 − e² sin²L (WGS84, eq. 183, 187)."""
     s, c = math.sin(lat), math.cos(lat)
     d = 1.0 - WGS84_E2 * s * s
-    rn = WGS84_A / math.sqrt(d)
-    rm = WGS84_A * (1.0 - WGS84_E2) / d**1.5
+    rm, rn = _kernels.radii(lat)
     return s, c, rm, rn, rm + h, rn + h, d
 
 
@@ -382,84 +380,6 @@ def _nav_matrices(st: _Structure, nom: Nominal) -> tuple[np.ndarray, np.ndarray]
     G[3:6, 0:3] = C
     G[6:9, 3:6] = C
     return F, G
-
-
-def _qc_matrix(Qc: Any, p: int) -> np.ndarray:
-    q = np.asarray(Qc, dtype=float)
-    if q.ndim == 1:
-        q = np.diag(q)
-    if q.shape != (p, p):
-        raise InputError(f"Qc: expected shape ({p},) or ({p}, {p}), got {np.shape(Qc)}")
-    return q
-
-
-def _check_system(F: Any, G: Any, Qc: Any, dt: Any) -> tuple[np.ndarray, np.ndarray, float]:
-    Fm, Gm = np.asarray(F, dtype=float), np.asarray(G, dtype=float)
-    if Fm.ndim != 2 or Fm.shape[0] != Fm.shape[1]:
-        raise InputError(f"F: expected a square matrix, got shape {Fm.shape}")
-    if Gm.ndim != 2 or Gm.shape[0] != Fm.shape[0]:
-        raise InputError(f"G: expected shape ({Fm.shape[0]}, p), got {Gm.shape}")
-    q = _qc_matrix(Qc, Gm.shape[1])
-    return Fm, Gm @ q @ Gm.T, check_dt(dt)
-
-
-def van_loan(F: Any, G: Any, Qc: Any, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact discretisation of ``ẋ = Fx + Gw`` (Van Loan 1978) over ``dt`` seconds.
-
-    ``expm([[−F, G Qc Gᵀ], [0, Fᵀ]] dt) = [[·, Φ⁻¹Qd], [0, Φᵀ]]`` gives ``Φ = e^(F dt)`` and
-    ``Qd = ∫₀^dt e^(Fs) G Qc Gᵀ e^(Fᵀs) ds`` (symmetrised).
-
-    Parameters
-    ----------
-    F : array_like
-        (n, n) dynamics matrix, 1/s.
-    G : array_like
-        (n, p) noise input matrix.
-    Qc : array_like
-        (p,) or (p, p) two-sided PSD of w.
-    dt : float
-        Step, s.
-
-    Returns
-    -------
-    Phi, Qd : numpy.ndarray
-        (n, n) each.
-    """
-    Fm, Q, dtf = _check_system(F, G, Qc, dt)
-    n = Fm.shape[0]
-    M = np.zeros((2 * n, 2 * n))
-    M[:n, :n] = -Fm * dtf
-    M[:n, n:] = Q * dtf
-    M[n:, n:] = Fm.T * dtf
-    E = expm(M)
-    Phi = E[n:, n:].T.copy()
-    Qd = Phi @ E[:n, n:]
-    return Phi, 0.5 * (Qd + Qd.T)
-
-
-def discretize(F: Any, G: Any, Qc: Any, dt: float,
-               method: str = "van_loan") -> tuple[np.ndarray, np.ndarray]:
-    """Discretise ``(F, G, Qc)`` over ``dt`` (s) by ``method``; returns ``(Phi, Qd)``.
-
-    * ``"van_loan"``: exact (:func:`van_loan`).
-    * ``"first_order"``: ``Φ ≈ I + F dt``, ``Qd ≈ Φ G Qc Gᵀ Φᵀ dt``; errors O(dt²).
-    * ``"trapezoidal"``: ``Φ ≈ I + F dt + (F dt)²/2``, ``Qd ≈ (Φ Q Φᵀ + Q) dt/2`` with
-      ``Q = G Qc Gᵀ``; errors O(dt³). Both are for a filter's hot path.
-    """
-    if method == "van_loan":
-        return van_loan(F, G, Qc, dt)
-    Fm, Q, dtf = _check_system(F, G, Qc, dt)
-    A = Fm * dtf
-    if method == "first_order":
-        Phi = np.eye(Fm.shape[0]) + A
-        Qd = Phi @ Q @ Phi.T * dtf
-    elif method == "trapezoidal":
-        Phi = np.eye(Fm.shape[0]) + A + 0.5 * (A @ A)
-        Qd = 0.5 * (Phi @ Q @ Phi.T + Q) * dtf
-    else:
-        raise InputError(f"method: expected 'van_loan', 'first_order' or 'trapezoidal', "
-                         f"got {method!r}")
-    return Phi, 0.5 * (Qd + Qd.T)
 
 
 @dataclass(frozen=True)

@@ -6,10 +6,9 @@ scalar-first Hamilton quaternion of ``C_nb`` (body → NED), velocity w.r.t. the
 position ``[lat rad, lon rad, h m]`` (WGS84). All kernels are scalar code with no allocation, so
 that a filter can call :func:`mech_step` inside its own ``@njit`` loop.
 
-The geodesy helpers re-implement :mod:`imunoise.geo.earth` in scalar form (radii eqs. 183/187
-of the INS/GNSS notes; Somigliana + NIMA TR8350.2 eq. 4-3 normal gravity, copied from
-``earth.gravity_and_gradient``); ``tests/test_nav_strapdown.py`` checks them against it.
-They return tuples (cheap in numba), not arrays.
+The geodesy (radii, normal gravity, Earth and transport rate) is :mod:`imunoise.geo.kernels`,
+the one compiled implementation; ``gravity_n`` etc. are re-exported here under the names the
+strapdown kernels use.
 """
 
 from __future__ import annotations
@@ -25,16 +24,15 @@ from imunoise.constants import (
     WGS84_E2,
     WGS84_F,
     WGS84_GAMMA_E,
-    WGS84_GM,
     WGS84_SOMIGLIANA_K,
 )
+from imunoise.geo.kernels import earth_rate_n, radii, transport_rate_n, transport_rate_sc
+from imunoise.geo.kernels import normal_gravity as gravity_n
 
 __all__ = ["earth_rate_n", "gravity_n", "mech_step", "radii", "run", "transport_rate_n"]
 
 _A, _E2, _F, _W = WGS84_A, WGS84_E2, WGS84_F, OMEGA_EARTH
 _GE, _K = WGS84_GAMMA_E, WGS84_SOMIGLIANA_K
-#: NIMA TR8350.2 m = ω² a² b / GM, exactly as in imunoise.geo.earth.
-_M = _W**2 * _A**2 * _A * (1.0 - _F) / WGS84_GM
 #: Below this squared angle (rad²) the trigonometric coefficients use their Taylor series.
 _SMALL2 = 1e-4
 
@@ -42,46 +40,14 @@ _SMALL2 = 1e-4
 # --------------------------------------------------------------------------- geodesy
 
 
-@njit(cache=True)
-def radii(lat: float) -> tuple[float, float]:  # pragma: no cover - compiled
-    """(R_M, R_N), m: meridian (eq. 187) and prime-vertical (eq. 183) radii at ``lat`` (rad)."""
-    s = math.sin(lat)
-    d = 1.0 - _E2 * s * s
-    return _A * (1.0 - _E2) / d**1.5, _A / math.sqrt(d)
 
 
-@njit(cache=True)
-def gravity_n(lat: float, h: float) -> float:  # pragma: no cover - compiled
-    """Normal gravity g, m/s², at ``lat`` (rad), ``h`` (m): the NED vector is (0, 0, g).
-
-    Somigliana ``γ0 = γ_e (1 + k sin²L)/√(1 − e² sin²L)`` times the NIMA TR8350.2 eq. 4-3 series
-    ``1 − (2/a)(1 + f + m − 2f sin²L) h + 3h²/a²`` (copy of ``earth.gravity_and_gradient``).
-    """
-    s = math.sin(lat)
-    d = 1.0 - _E2 * s * s
-    g0 = _GE * (1.0 + _K * s * s) / math.sqrt(d)
-    lin = 2.0 / _A * (1.0 + _F + _M - 2.0 * _F * s * s)
-    return g0 * (1.0 - lin * h + 3.0 * h * h / _A**2)
 
 
-@njit(cache=True)
-def earth_rate_n(lat: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
-    """ω_ie in NED, ``(Ω cos L, 0, −Ω sin L)``, rad/s."""
-    return _W * math.cos(lat), 0.0, -_W * math.sin(lat)
 
 
-@njit(cache=True)
-def transport_rate_n(lat: float, h: float, v_n: np.ndarray
-                     ) -> tuple[float, float, float]:  # pragma: no cover - compiled
-    """ω_en in NED, ``(v_E/(R_N+h), −v_N/(R_M+h), −v_E tan L/(R_N+h))``, rad/s (v_n in m/s)."""
-    rm, rn = radii(lat)
-    return _wen(math.sin(lat), math.cos(lat), rm + h, rn + h, v_n[0], v_n[1])
 
 
-@njit(cache=True, inline="always")
-def _wen(s: float, c: float, rmh: float, rnh: float, vn: float,
-         ve: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
-    return ve / rnh, -vn / rmh, -ve * s / (c * rnh)
 
 
 # --------------------------------------------------------------------------- small algebra
@@ -180,7 +146,7 @@ def mech_step(pos: np.ndarray, v_n: np.ndarray, q_nb: np.ndarray, dtheta: np.nda
     cl0 = cl
     dd = 1.0 - _E2 * sl * sl
     rm0h, rn0h = _A * (1.0 - _E2) / dd**1.5 + h0, _A / math.sqrt(dd) + h0
-    wn, we, wd = _wen(sl, cl, rm0h, rn0h, vn0, ve0)
+    wn, we, wd = transport_rate_sc(sl, cl, rm0h, rn0h, vn0, ve0)
     g = gravity_n(lat0, h0)
     m0, m1, m2 = _cross((w * cl + wn) * dt, we * dt, (-w * sl + wd) * dt, f0, f1, f2)
     o0, o1, o2 = 2.0 * w * cl + wn, we, -2.0 * w * sl + wd
@@ -197,7 +163,7 @@ def mech_step(pos: np.ndarray, v_n: np.ndarray, q_nb: np.ndarray, dtheta: np.nda
     sl, cl = math.sin(latm), math.cos(latm)
     dd = 1.0 - _E2 * sl * sl
     rmm, rnm = _A * (1.0 - _E2) / dd**1.5, _A / math.sqrt(dd)
-    wn, we, wd = _wen(sl, cl, rmm + hm, rnm + hm, vnm, vem)
+    wn, we, wd = transport_rate_sc(sl, cl, rmm + hm, rnm + hm, vnm, vem)
     g = gravity_n(latm, hm)
     z0, z1, z2 = (w * cl + wn) * dt, we * dt, (-w * sl + wd) * dt  # ζ = ω_in dt
     o0, o1, o2 = 2.0 * w * cl + wn, we, -2.0 * w * sl + wd  # 2 ω_ie + ω_en

@@ -283,7 +283,7 @@ def fit_five_term(res: AllanResult, channel: int = 0) -> FiveTermFit:
 
 def _slopes(taus: np.ndarray, dev: np.ndarray) -> np.ndarray:
     lt, ld = np.log10(taus), np.log10(dev)
-    return np.gradient(ld, lt) if taus.size >= 2 else np.zeros_like(lt)
+    return np.asarray(np.gradient(ld, lt)) if taus.size >= 2 else np.zeros_like(lt)
 
 
 def _line_value(taus: np.ndarray, dev: np.ndarray, slope: float, at: float,

@@ -107,7 +107,7 @@ def gauss_markov_avar(sigma: float, tau_c: float, taus: Any) -> np.ndarray:
     """
     t = check_taus(taus)
     q = 2.0 * sigma**2 / tau_c
-    return q * tau_c * _gm_g(t / tau_c)
+    return np.asarray(q * tau_c * _gm_g(t / tau_c))
 
 
 def bias_instability_gm(

@@ -92,7 +92,7 @@ class TermCurves:
         tot = tot + self.random_walk + self.ramp
         for g in self.gauss_markov:
             tot = tot + g
-        return tot
+        return np.asarray(tot)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (lists, SI)."""

@@ -33,7 +33,7 @@ from numba import njit
 
 from imunoise.constants import OMEGA_EARTH
 from imunoise.errors import InputError
-from imunoise.simulate.tricycle import gravity_ecef_nb
+from imunoise.geo.kernels import gravity_ecef as gravity_ecef_nb
 from imunoise.validate import shaped as _array
 
 __all__ = ["StrapdownResult", "integrate_strapdown"]

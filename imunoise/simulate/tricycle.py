@@ -24,6 +24,7 @@ from imunoise.constants import (
     WGS84_GM,
     WGS84_SOMIGLIANA_K,
 )
+from imunoise.geo.kernels import gravity_ecef as gravity_ecef_nb
 
 __all__ = [
     "AUX",
@@ -33,9 +34,6 @@ __all__ = [
     "P",
     "X",
     "euler_to_C",
-    "gravity_ecef_nb",
-    "lat_h_nb",
-    "normal_gravity_nb",
     "rpy_of",
     "run",
 ]
@@ -77,47 +75,10 @@ NAUX = 36
 # ----------------------------------------------------------------------------- geodesy
 
 
-@njit(cache=True)
-def lat_h_nb(x: float, y: float, z: float) -> tuple[float, float]:  # pragma: no cover - compiled
-    """Geodetic latitude (rad) and height (m) of an ECEF point: nav.earth's fixed point."""
-    xi = math.hypot(x, y)
-    zn = z
-    tol = 4.0 * _EPS * (abs(z) + _A)
-    for _ in range(64):
-        rho = math.hypot(xi, zn)
-        s = zn / rho if rho > 0.0 else 0.0
-        new = z + _E2 * (_A / math.sqrt(1.0 - _E2 * s * s)) * s
-        done = abs(new - zn) <= tol
-        zn = new
-        if done:
-            break
-    lat = math.atan2(zn, xi)
-    s, c = math.sin(lat), math.cos(lat)
-    h = xi * c + z * s - _A * math.sqrt(1.0 - _E2 * s * s)
-    return lat, h
 
 
-@njit(cache=True)
-def normal_gravity_nb(lat: float, h: float) -> float:  # pragma: no cover - compiled
-    """Normal gravity magnitude, m/s² (copy of process_noise._gravity_and_gradient's g)."""
-    s = math.sin(lat)
-    d = 1.0 - _E2 * s * s
-    g0 = _GE * (1.0 + _K * s * s) / math.sqrt(d)
-    lin = 2.0 / _A * (1.0 + _F + _M - 2.0 * _F * s * s)
-    return g0 * (1.0 - lin * h + 3.0 * h * h / (_A * _A))
 
 
-@njit(cache=True)
-def gravity_ecef_nb(x: float, y: float, z: float,
-                    out: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Normal gravity vector (ECEF, m/s²) at an ECEF point into ``out[0:3]`` (as gravity_ecef)."""
-    lat, h = lat_h_nb(x, y, z)
-    g = normal_gravity_nb(lat, h)
-    c = math.cos(lat)
-    lon = math.atan2(y, x)
-    out[0] = -g * c * math.cos(lon)
-    out[1] = -g * c * math.sin(lon)
-    out[2] = -g * math.sin(lat)
 
 
 # ----------------------------------------------------------------------------- dynamics

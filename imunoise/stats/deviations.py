@@ -206,6 +206,10 @@ def _max_m(stat: str, n_phase: int) -> int:
 
 
 def _n_terms(stat: str, n_phase: int, m: np.ndarray) -> np.ndarray:
+    return np.asarray(_n_terms_any(stat, n_phase, m))
+
+
+def _n_terms_any(stat: str, n_phase: int, m: np.ndarray) -> Any:
     if stat == "adev":
         return (n_phase - 1) // m - 1
     if stat == "oadev":

@@ -106,10 +106,10 @@ def _sw2(t: FloatArray, alpha: int) -> FloatArray:
     if alpha == -1:
         return 12.0 * t**2 * lg + 7.0 * t**2
     if alpha == -2:
-        return 20.0 * at**3
+        return np.asarray(20.0 * at**3)
     if alpha == -3:
         return -(30.0 * t**4 * lg + 11.0 * t**4)
-    return -42.0 * at**5  # alpha == -4
+    return np.asarray(-42.0 * at**5)  # alpha == -4
 
 
 def _sx(t: FloatArray, f: float, alpha: int) -> FloatArray:

@@ -27,14 +27,13 @@ import numpy as np
 from numba import njit
 
 from imunoise.constants import (
-    OMEGA_EARTH,
     WGS84_A,
     WGS84_E2,
     WGS84_F,
     WGS84_GAMMA_E,
-    WGS84_GM,
     WGS84_SOMIGLIANA_K,
 )
+from imunoise.geo.kernels import gravity_and_gradient as grav_grad
 
 __all__ = ["S_ACCEPTED", "S_NUMERICAL", "S_REJECTED", "fill_fns", "grav_grad", "kf_update",
            "nav_block", "propagate", "propagate_gm"]
@@ -48,18 +47,6 @@ S_ACCEPTED, S_REJECTED, S_NUMERICAL = 1, 0, -1
 # --------------------------------------------------------------------------- error dynamics
 
 
-@njit(cache=True)
-def grav_grad(lat: float, h: float) -> tuple[float, float, float]:  # pragma: no cover
-    """Normal gravity g (m/s²), ∂g/∂L (m/s²/rad), ∂g/∂h (1/s²): ``earth.gravity_and_gradient``."""
-    s, c = math.sin(lat), math.cos(lat)
-    d = 1.0 - _E2 * s * s
-    w = OMEGA_EARTH
-    m = w * w * _A * _A * _A * (1.0 - _F) / WGS84_GM
-    g0 = _GE * (1.0 + _K * s * s) / math.sqrt(d)
-    dg0 = _GE * s * c * (2.0 * _K / math.sqrt(d) + (1.0 + _K * s * s) * _E2 / d**1.5)
-    lin = 2.0 / _A * (1.0 + _F + m - 2.0 * _F * s * s)
-    br = 1.0 - lin * h + 3.0 * h * h / (_A * _A)
-    return g0 * br, dg0 * br + g0 * (8.0 * _F * s * c / _A) * h, g0 * (-lin + 6.0 * h / (_A * _A))
 
 
 @njit(cache=True)

@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from imunoise.constants import WGS84_A, WGS84_E2
+from imunoise.geo.kernels import radii_h
 
 __all__ = ["ackermann", "body_point", "gnss_pos", "gnss_vel", "inject", "omega_rows",
            "quat_to_dcm", "rotvec_quat", "wheel_row", "zaru", "zupt"]
@@ -29,12 +30,6 @@ __all__ = ["ackermann", "body_point", "gnss_pos", "gnss_vel", "inject", "omega_r
 _A, _E2 = WGS84_A, WGS84_E2
 
 
-@njit(cache=True)
-def radii_h(lat: float, h: float) -> tuple[float, float]:  # pragma: no cover - compiled
-    """(R_M + h, R_N + h), m (eqs. 183, 187)."""
-    s = math.sin(lat)
-    d = 1.0 - _E2 * s * s
-    return _A * (1.0 - _E2) / d**1.5 + h, _A / math.sqrt(d) + h
 
 
 @njit(cache=True)

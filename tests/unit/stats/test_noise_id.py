@@ -16,7 +16,7 @@ from imunoise.stats.noise_id import (
     identify_noise,
 )
 
-from .conftest import REFERENCE
+from tests.conftest import REFERENCE
 
 PHASE_DAT_DIR = REFERENCE / "phase_dat"
 OCTAVE_MS = [1, 2, 4, 8, 16, 32, 64, 128]

@@ -24,7 +24,7 @@ from imunoise.stats.edf import (
     totdev_edf,
 )
 
-from .conftest import REFERENCE
+from tests.conftest import REFERENCE
 
 PHASE_DAT_DIR = REFERENCE / "phase_dat"
 

@@ -16,14 +16,14 @@ import time
 import numpy as np
 import pytest
 
-from imunoise.constants import DEG, OMEGA_EARTH
+from imunoise.constants import DEG, OMEGA_EARTH, WGS84_A, WGS84_F, WGS84_GAMMA_E
 from imunoise.errors import InputError
-from imunoise.geo import earth
-from imunoise.simulate import tricycle as _tricycle
+from imunoise.geo import earth, kernels
 from imunoise.simulate.reference import integrate_strapdown
 from imunoise.simulate.trajectory import Scenario, Segment, Truth, Vehicle, simulate_trajectory
 
 EPS = float(np.finfo(float).eps)
+GAMMA_POLE = 9.8321849378  # WGS84 normal gravity at the pole, m/s² (NIMA TR8350.2 table 3.4)
 RATE = 200.0
 TAU = 1.0 / RATE
 
@@ -118,7 +118,7 @@ def _fd4(w: np.ndarray, h: float, scale: object = None) -> tuple[np.ndarray, np.
 # --------------------------------------------------------------------------- kernel geodesy
 
 
-def test_kernel_geodesy_matches_nav_earth() -> None:
+def test_kernel_geodesy_matches_geo_earth() -> None:
     lat = np.deg2rad(np.array([-89.9, -60.0, -30.0, 0.0, 12.5, 45.0628, 70.0, 89.9]))
     lon = np.deg2rad(np.array([0.0, -120.0, 35.0, 7.6624, 179.0, -45.0, 90.0, 10.0]))
     for h in (-400.0, 0.0, 290.0, 5000.0):
@@ -126,14 +126,19 @@ def test_kernel_geodesy_matches_nav_earth() -> None:
         lla = earth.ecef_to_lla(r)
         g_ref = earth.gravity_ecef(r)
         for i in range(lat.size):
-            la, hh = _tricycle.lat_h_nb(*r[i])
+            la, hh = kernels.lat_h(*r[i])
             assert abs(la - lla[i, 0]) <= 1e-12
             # the height is a difference of ~6.4e6 m terms: 1e-8 m is ~10 ulp of |r_e|
             assert abs(hh - lla[i, 2]) <= 1e-8
-            g = _tricycle.normal_gravity_nb(lla[i, 0], lla[i, 2])
-            assert abs(g - earth.normal_gravity(lla[i, 0], lla[i, 2])) <= 1e-12
+            if h == 0.0:  # Somigliana's γ_e/γ_p form (NIMA TR8350.2 eq. 4-1), written apart
+                s2, c2 = math.sin(lat[i]) ** 2, math.cos(lat[i]) ** 2
+                a, b = WGS84_A, WGS84_A * (1.0 - WGS84_F)
+                ref = (a * WGS84_GAMMA_E * c2 + b * GAMMA_POLE * s2) / math.sqrt(
+                    a * a * c2 + b * b * s2)
+                # measured: 3e-15 m/s²; the published γ_p has 11 digits (1e-10)
+                assert abs(kernels.normal_gravity(lat[i], 0.0) - ref) <= 2e-10
             out = np.empty(3)
-            _tricycle.gravity_ecef_nb(*r[i], out)
+            kernels.gravity_ecef(*r[i], out)
             assert np.max(np.abs(out - g_ref[i])) <= 1e-12
 
 

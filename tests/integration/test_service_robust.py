@@ -25,7 +25,7 @@ from imunoise import recording
 from imunoise.service.jobs import LocalExecutor, QueueFullError
 from imunoise.service.store import Store, new_id
 
-from .service_helpers import restart, running_server, stop, wait_job
+from tests.service_helpers import restart, running_server, stop, wait_job
 
 HEADER = ("t [s],gyro_x [rad/s],gyro_y [rad/s],gyro_z [rad/s],accel_x [m/s^2],"
           "accel_y [m/s^2],accel_z [m/s^2]")

@@ -12,11 +12,9 @@ import pytest
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
-from imunoise.constants import DEG, DEG_PER_HOUR, OMEGA_EARTH
+from imunoise.constants import DEG, DEG_PER_HOUR, OMEGA_EARTH, WGS84_A, WGS84_E2
 from imunoise.errors import InputError
 from imunoise.nav.error_model import (
-    WGS84_A,
-    WGS84_E2,
     ErrorStateModel,
     Nominal,
     build,

@@ -13,7 +13,7 @@ from imunoise.constants import (
 from imunoise.errors import InsufficientDataError, RecordingError
 from imunoise.recording import RecordingWarning, load
 
-from .test_recording import HEADER, _table, _text, _write
+from tests.unit.recording.test_loader import HEADER, _table, _text, _write
 
 
 def test_non_monotonic_timestamps(tmp_path: Path) -> None:

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from imunoise.errors import ImunoiseError, InputError, InsufficientDataError
 from imunoise.stats import deviations as allan
 
-from .conftest import read_column, read_stable32, reference_dir
+from tests.conftest import read_column, read_stable32, reference_dir
 
 STAT_NAMES = {"ADEV": "adev", "OADEV": "oadev", "MDEV": "mdev", "TOTDEV": "totdev",
               "HDEV": "hdev", "TDEV": "tdev", "OHDEV": "ohdev"}

@@ -24,7 +24,7 @@ import pytest
 
 from imunoise import recording
 
-from .service_helpers import Server, running_server, wait_job
+from tests.service_helpers import Server, running_server, wait_job
 
 TOKEN = "s3cret-token"
 ORIGIN = "http://example.org"

@@ -11,7 +11,7 @@ import pytest
 from imunoise import pipeline as analysis
 from imunoise import recording
 
-from .service_helpers import running_server, wait_job
+from tests.service_helpers import running_server, wait_job
 
 
 def test_upload_analyze_report_kalibr_and_q(tmp_path: Path) -> None:

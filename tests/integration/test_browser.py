@@ -27,7 +27,7 @@ pytest.importorskip("playwright.sync_api", reason="the playwright package is not
 from imunoise import pipeline as analysis
 from imunoise import recording, report
 
-from .browser import (
+from tests.browser import (
     CHROMIUM,
     BrowserPage,
     RenderResult,
@@ -37,7 +37,7 @@ from .browser import (
     serve_directory,
 )
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SERVICE_APP = REPO / "imunoise" / "service" / "app.py"
 JOB_TIMEOUT_S = 120.0
 STARTUP_TIMEOUT_S = 30.0
