@@ -2,9 +2,10 @@
 package's private module, and never through a deprecated re-export shim.
 
 The order (a module may import only from its own unit or from units listed before it):
-foundation (errors, constants, serialize, validate, geo) → characterization (stats, noise,
-specs, recording) → navigation (nav) → simulation (simulate) → adapters (exports, pipeline,
-report, service, cli). The README's "Layout and design" section draws the same map.
+foundation (numba cache policy, errors, constants, serialize, validate, geo) →
+characterization (stats, noise, specs, recording) → navigation (nav) → simulation (simulate) →
+adapters (exports, pipeline, report, service, cli). The README's "Layout and design" section
+draws the same map.
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ PKG = Path(__file__).resolve().parents[2] / "imunoise"
 
 #: Units in import order: a module may import its own unit and the units before it.
 ORDER = (
-    "imunoise.errors", "imunoise.constants", "imunoise.serialize", "imunoise.validate",
-    "imunoise.geo",
+    "imunoise._numba_cache", "imunoise.errors", "imunoise.constants", "imunoise.serialize",
+    "imunoise.validate", "imunoise.geo",
     "imunoise.stats", "imunoise.noise", "imunoise.specs", "imunoise.recording",
     "imunoise.nav",
     "imunoise.simulate",
