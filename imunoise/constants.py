@@ -48,7 +48,7 @@ G: float = STANDARD_GRAVITY
 MILLI_G: float = 1e-3 * STANDARD_GRAVITY
 #: One micro-g, m/s².
 MICRO_G: float = 1e-6 * STANDARD_GRAVITY
-#: WGS84 Earth rotation rate ω_ie, rad/s (seed digest eq. 161).
+#: WGS84 Earth rotation rate ω_ie, rad/s (NIMA TR8350.2 Table 3.1).
 OMEGA_EARTH: float = 7.292115e-5
 
 # WGS84 ellipsoid and normal gravity (NIMA TR8350.2), used by imunoise.nav.error_model.

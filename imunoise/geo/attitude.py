@@ -1,6 +1,7 @@
 """Attitude: rotation matrices, roll-pitch-yaw, quaternions, rotation vectors, frames, leveling.
 
-Conventions (seed digest §2). Rotations are active and right-handed: ``rot_z(a)`` turns a vector
+Conventions (Groves 2013 §2.2; stated for the package in :mod:`imunoise`). Rotations are active and
+right-handed: ``rot_z(a)`` turns a vector
 by +a about z. A direction cosine matrix ``C`` (called ``C_nb`` in the navigation code) maps body
 vectors to the reference frame, ``v_n = C v_b``. Roll-pitch-yaw ``rpy = [roll, pitch, yaw]`` (rad)
 means ``C = Rz(yaw) Ry(pitch) Rx(roll)`` (eqs. 2-4): rotations about the fixed reference axes x, y,

@@ -3,7 +3,7 @@
 Conventions: SI (angles rad, lengths m). Geodetic latitude ``lat`` (|lat| ≤ π/2), longitude
 ``lon`` (any finite value), ellipsoidal height ``h``; ECEF vectors ``r_e``; local-level vectors in
 ENU (East, North, Up) or NED. The radii are named explicitly because the literature swaps the
-names (seed digest §4): :func:`prime_vertical_radius` R_N (eq. 183; Groves 2013 calls it R_E),
+names (Groves 2013 §2.4): :func:`prime_vertical_radius` R_N (eq. 183; Groves 2013 calls it R_E),
 :func:`meridian_radius` R_M (eq. 187; Groves calls it R_N). ``C_e_enu = rot_enu_to_ecef(lat,
 lon)`` maps ENU vectors to ECEF (eq. 188). Every function takes scalars or arrays and broadcasts
 over leading dimensions; vectors have a trailing axis of 3, matrices a trailing (3, 3). Results
@@ -338,7 +338,7 @@ def gravity_ned(lat: ArrayLike, h: ArrayLike) -> Array:
 def gravity_ecef(r_e: ArrayLike) -> Array:
     """Normal gravity vector (..., 3), m/s², at ECEF points ``r_e`` (..., 3), m.
 
-    Gravitation plus the centrifugal acceleration of Earth rotation (seed digest §3): the
+    Gravitation plus the centrifugal acceleration of Earth rotation (Groves 2013 §2.4.7): the
     :func:`normal_gravity` magnitude at ``ecef_to_lla(r_e)`` along minus the ellipsoid normal
     (the plumb-line curvature of :func:`gravity_enu` is neglected).
     """

@@ -7,7 +7,7 @@ generator (:mod:`imunoise.simulate.tricycle`) and the array functions of :mod:`.
 these kernels. Scalar ``@njit`` code with no allocation (tuples out), so that compiled loops
 can call them; angles in rad, heights and radii in m, rates in rad/s, gravity in m/s².
 
-* Radii (Groves 2013 eqs. 2.105-2.106; eqs. 183/187 of the notes): meridian
+* Radii (Groves 2013 eqs. 2.105-2.106): meridian
   ``R_M = a(1 − e²)/(1 − e² sin²L)^{3/2}``, prime vertical ``R_N = a/√(1 − e² sin²L)``.
 * Normal gravity: Somigliana's closed form on the ellipsoid
   ``γ0 = γ_e (1 + k sin²L)/√(1 − e² sin²L)`` times the NIMA TR8350.2 eq. 4-3 height series

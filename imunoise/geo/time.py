@@ -1,4 +1,5 @@
-"""GPS time, UTC, leap seconds, Julian dates and the date encodings of GNSS files (seed digest §5).
+"""GPS time, UTC, leap seconds, Julian dates and the date encodings of GNSS files
+(IS-GPS-200 §20.3.3.5; leap seconds from IERS Bulletin C).
 
 Time scales. *Unix time* ``unix_utc`` (float s) counts UTC seconds since 1970-01-01T00:00:00Z
 with exactly 86 400 s per day: leap seconds are not counted, so a Unix time cannot represent the
@@ -107,7 +108,7 @@ def _after_1972(name: str, u: Array) -> None:
 
 
 def tai_minus_utc(unix_utc: ArrayLike) -> Array:
-    """TAI − UTC, s, in effect at Unix UTC time ``unix_utc`` (s, ≥ 1972-01-01) (seed digest §5).
+    """TAI − UTC, s, in effect at Unix UTC time ``unix_utc`` (s, ≥ 1972-01-01) (IERS Bulletin C).
 
     A new value holds from the midnight that ends the inserted second; beyond
     :data:`LEAP_TABLE_VALID_UNTIL_UNIX` the last value is extrapolated.

@@ -72,7 +72,7 @@ wrong types and out-of-range values are errors naming the file and the field::
     sigma_vel_mps = [0.1, 0.1, 0.1]      # default 0.1 each
     sigma_att_deg = [1.0, 1.0, 5.0]      # 1σ of δψ N, E, D (default 1, 1, 5)
 
-Geometry (the simulator's vehicle, seed digest §6-§7)
+Geometry (the simulator's vehicle, :mod:`imunoise.simulate.trajectory`)
 -----------------------------------------------------
 The simulator puts the wheel centres, relative to the front-axle centre F and in the road
 frame (x forward, y left, z up), at FL ``[0, +d_LR/2, 0]``, FR ``[0, −d_LR/2, 0]``, BL

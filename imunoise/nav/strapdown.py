@@ -3,8 +3,8 @@
 Conventions (as :mod:`imunoise.nav.error_model`): navigation frame n = North-East-Down at the
 current position; body frame b = x forward, y right, z down (FRD); ``C_nb`` maps body vectors to
 NED and ``q_nb`` is its scalar-first Hamilton quaternion; ``rpy`` = (roll, pitch, yaw) with
-``C_nb = Rz(yaw) Ry(pitch) Rx(roll)`` (seed digest §2, here in NED/FRD: yaw clockwise from
-North); velocity w.r.t. the Earth in NED; position geodetic ``[lat rad, lon rad, h m]`` (WGS84).
+``C_nb = Rz(yaw) Ry(pitch) Rx(roll)`` (conventions of :mod:`imunoise`, in NED/FRD: yaw
+clockwise from North); velocity w.r.t. the Earth in NED; position geodetic ``[lat rad, lon rad, h m]`` (WGS84).
 Increment row k is the integral over (t_{k−1}, t_k] of ω_ib_b (``dtheta_b``, rad) and of the
 specific force f_b (``dv_b``, m/s), body FRD. The simulator (:mod:`imunoise.simulate`) works in
 ENU / body FLU: :func:`frd_from_flu` converts (and
@@ -13,7 +13,7 @@ ENU / body FLU: :func:`frd_from_flu` converts (and
 Algorithm of one step (:func:`imunoise.nav.mechanization.mech_step`; Savage 1998, "Strapdown
 inertial
 navigation integration algorithm design", JGCD 21(1) 19-28 and 21(2) 208-221; Groves 2013 §5.4
--5.5; seed digest §3 for the equations of motion), from the increments α, υ of the interval
+-5.5 for the equations of motion), from the increments α, υ of the interval
 and α_p, υ_p of the previous one:
 
 * attitude: body rotation vector ``φ = α + (1/12) α_p × α`` (two-sample coning, exact for a
@@ -219,7 +219,7 @@ def from_rates(gyro_b: ArrayLike, accel_b: ArrayLike, dt: ArrayLike) -> Incremen
     Notes
     -----
     When the samples are interval means (the output of an IMU that integrates internally, and
-    of :mod:`imunoise.simulate`: sample k = mean over (t_k − τ, t_k], seed digest eq. 122) the
+    of :mod:`imunoise.simulate`: sample k = mean over (t_k − τ, t_k], NIST SP1065 §1 rate data) the
     increment is exactly mean × dt. For instantaneous (point) samples it is the rectangle rule,
     with an error of the order of the rate change over one interval.
     """

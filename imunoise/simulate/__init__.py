@@ -9,7 +9,8 @@ noise
 static
     :func:`~imunoise.simulate.static.simulate_static`: static six-axis recordings.
 trajectory
-    The tricycle test-trajectory generator of seed digest §7 (eqs. 52-66) and its truth.
+    The tricycle test-trajectory generator (kinematic single-track vehicle, Rajamani 2012 §2.2)
+    and its truth.
 reference
     A high-order reference strapdown integrator used to verify the generator.
 sensors, scenario, drive

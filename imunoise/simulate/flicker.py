@@ -17,7 +17,7 @@ Innovation variance
 The two-sided PSD of ``x`` (sample interval τ_s, |f| ≤ 1/(2τ_s)) is
 ``S_x(f) = σ_w² τ_s / |1 − e^(−i2πfτ_s)| = σ_w² τ_s / (2 sin(π f τ_s))``, which tends to
 ``σ_w²/(2πf)`` for f τ_s ≪ 1. The project's two-sided bias-instability PSD is ``B²/(2πf)``
-(seed digest eq. 128; the one-sided h₋₁ = B²/π), hence **σ_w² = B²**, independent of the sample
+(IEEE Std 952-1997 C.1; the one-sided h₋₁ = B²/π), hence **σ_w² = B²**, independent of the sample
 rate. The tests check it with a Welch estimate.
 
 Exact Allan variance of the discrete sequence (:func:`flicker_avar_ratio`)

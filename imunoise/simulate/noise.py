@@ -3,7 +3,7 @@
 Conventions
 -----------
 * A sample k of a rate sensor is the **average** of the continuous signal over its interval
-  [k τ_s, (k+1) τ_s), τ_s = 1/rate_hz (seed digest eq. 122). Every term is generated in this
+  [k τ_s, (k+1) τ_s), τ_s = 1/rate_hz (rate data, NIST SP1065 §1). Every term is generated in this
   averaged form exactly where a closed form exists (white, random walk, Gauss-Markov, ramp), so
   the Allan variance of the samples equals the :class:`~imunoise.noise.models.AxisNoise` table
   exactly
@@ -16,7 +16,7 @@ Conventions
 
 Terms (1-D output, shape (n,))
 ------------------------------
-* :func:`white` — σ = N·√rate_hz (seed digest §1.3: σ² = N²/Δt, the classic trap).
+* :func:`white` — σ = N·√rate_hz (σ² = N²/Δt for the two-sided PSD N², IEEE Std 952-1997 C.1).
 * :func:`flicker` — true 1/f noise (Kasdin 1995, fractional-difference filter, α = 1) with
   innovation variance B² (derivation in :mod:`imunoise.simulate.flicker`); exact zero-padded
   FFT convolution in memory. :class:`NoiseGenerator` streams it with bounded memory.

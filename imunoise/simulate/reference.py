@@ -1,4 +1,4 @@
-"""Reference strapdown integrator in ECEF (eq. 181 of the notes): a verification tool.
+"""Reference strapdown integrator in ECEF (Groves 2013 §5.2, ECEF frame): a verification tool.
 
 :func:`integrate_strapdown` turns ideal IMU increments back into position, velocity and
 attitude, as accurately as practical, so that :mod:`imunoise.simulate.trajectory` can be checked

@@ -8,7 +8,7 @@ IMU (:func:`imu_from_truth`)
     notes), so the true signal of sample k is ``Δθ_k / τ_s`` and ``Δv_k / τ_s`` (the truth's
     ``delta_theta_b``, ``delta_v_b`` integrated over (t_k − τ_s, t_k], computed as
     ``delta · rate_hz``). The output of each axis is, as in
-    :mod:`imunoise.simulate.static` (seed digest §1.2, eq. 121)::
+    :mod:`imunoise.simulate.static` (IEEE Std 952-1997 Annex C)::
 
         y_k = Quantizer[(1 + s)·x_k + b_0 + ν_k]
 
@@ -34,8 +34,8 @@ Wheels (:func:`wheels_from_truth`)
     ``φ = d / R`` for a rolled distance d and the sensor reports ``φ R_0 = d / (1 + ε)``: speeds
     are scaled by ``1/(1 + ε)``. With N encoder teeth (``ticks_per_rev``) the counter holds
     ``floor(φ N / 2π)`` (the residual angle is carried to the next interval), and the speed is
-    ``Δticks · 2π R_0 / N / Δt``, the tick-frequency formula ``v = (2π/N) R_P f_T / 60`` of
-    seed digest §6 (f_T in ticks per minute). Many cars' wheel-speed sensors are not direction
+    ``Δticks · 2π R_0 / N / Δt``, the tick-frequency formula ``v = (2π/N) R_P f_T / 60``
+    (f_T in ticks per minute). Many cars' wheel-speed sensors are not direction
     aware: ``signed=False`` reports the speed magnitude (ticks counted on the absolute rolled
     distance). The steering-angle sensor reads the virtual centre wheel angle θ_S (eq. 32).
 """

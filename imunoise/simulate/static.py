@@ -8,7 +8,7 @@ to a CSV (optionally gzip) or ``.npy`` file that ``imunoise analyze FILE`` reads
 The sensor sits still at a given latitude and height with a given attitude. Its true output is
 
 * accelerometers: the specific force of a body at rest, ``f_b = C_bn · [0, 0, g]`` (ENU; the
-  specific force points up, seed digest §3, eq. 22 with r̈ = 0), g = normal gravity
+  specific force points up: f = a − g with a = 0, Groves 2013 §2.4.7), g = normal gravity
   (Somigliana, :func:`imunoise.geo.earth.normal_gravity`);
 * gyros: the Earth rate ``ω_ib_b = C_bn · ω_ie_n`` (optional), ω_ie_n = [0, Ω cos L, Ω sin L].
 
@@ -16,7 +16,7 @@ The sensor sits still at a given latitude and height with a given attitude. Its 
 z up) to the local ENU frame; with the default zero attitude, body x points East and z up, so
 the z accelerometer reads +g.
 
-The output of each axis is (seed digest §1.2, eqs. 121-122)::
+The output of each axis is (IEEE Std 952-1997 Annex C terms; rate data, NIST SP1065 §1)::
 
     y_k = Quantizer[(1 + s)·x_k + b_0 + ν_k]
 

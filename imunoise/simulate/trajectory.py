@@ -1,4 +1,5 @@
-"""Tricycle test-trajectory generator with exact truth (seed digest §7, eqs. 52-66 of the notes).
+"""Tricycle test-trajectory generator with exact truth (kinematic single-track vehicle model,
+Rajamani 2012 §2.2, with the additions listed below).
 
 A car is driven by piecewise-constant speed and steering references (eq. 52); the
 :func:`simulate_trajectory` result :class:`Truth` holds, at every IMU epoch ``t_k = k τ_s``, the
