@@ -4,7 +4,8 @@ Conventions (as :mod:`imunoise.nav.error_model`): navigation frame n = North-Eas
 current position; body frame b = x forward, y right, z down (FRD); ``C_nb`` maps body vectors to
 NED and ``q_nb`` is its scalar-first Hamilton quaternion; ``rpy`` = (roll, pitch, yaw) with
 ``C_nb = Rz(yaw) Ry(pitch) Rx(roll)`` (conventions of :mod:`imunoise`, in NED/FRD: yaw
-clockwise from North); velocity w.r.t. the Earth in NED; position geodetic ``[lat rad, lon rad, h m]`` (WGS84).
+clockwise from North); velocity w.r.t. the Earth in NED; position geodetic
+``[lat rad, lon rad, h m]`` (WGS84).
 Increment row k is the integral over (t_{k−1}, t_k] of ω_ib_b (``dtheta_b``, rad) and of the
 specific force f_b (``dv_b``, m/s), body FRD. The simulator (:mod:`imunoise.simulate`) works in
 ENU / body FLU: :func:`frd_from_flu` converts (and
