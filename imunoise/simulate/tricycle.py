@@ -1,11 +1,8 @@
-"""Compiled kernels of the tricycle trajectory generator and shared geodesy (private, numba).
+"""Compiled kernels of the tricycle trajectory generator (numba).
 
-Everything here is the hot inner loop of :mod:`imunoise.simulate.trajectory` and
-:mod:`imunoise.simulate.reference`; the formulas, frames and state layout are documented in
-:mod:`imunoise.simulate.trajectory`. The geodesy helpers are scalar re-implementations of
-:mod:`imunoise.geo.earth` (the fixed-point latitude of ``ecef_to_lla(method="iterative")``,
-Somigliana + NIMA height series normal gravity along minus the ellipsoid normal, as
-``gravity_ecef``); ``tests/test_simulate_trajectory.py`` checks them against nav.earth.
+Everything here is the hot inner loop of :mod:`imunoise.simulate.trajectory`; the formulas,
+frames and state layout are documented there. Gravity comes from the one compiled geodesy
+module, :mod:`imunoise.geo.kernels` (``gravity_ecef``).
 """
 
 from __future__ import annotations
@@ -15,15 +12,6 @@ import math
 import numpy as np
 from numba import njit
 
-from imunoise.constants import (
-    OMEGA_EARTH,
-    WGS84_A,
-    WGS84_E2,
-    WGS84_F,
-    WGS84_GAMMA_E,
-    WGS84_GM,
-    WGS84_SOMIGLIANA_K,
-)
 from imunoise.geo.kernels import gravity_ecef as gravity_ecef_nb
 
 __all__ = [
@@ -37,15 +25,6 @@ __all__ = [
     "rpy_of",
     "run",
 ]
-
-_A = WGS84_A
-_E2 = WGS84_E2
-_F = WGS84_F
-_GE = WGS84_GAMMA_E
-_K = WGS84_SOMIGLIANA_K
-#: NIMA TR8350.2 m = ω² a² b / GM, as in imunoise.nav.error_model / imunoise.geo.earth.
-_M = OMEGA_EARTH**2 * WGS84_A**2 * WGS84_A * (1.0 - WGS84_F) / WGS84_GM
-_EPS = 2.220446049250313e-16
 
 # ----------------------------------------------------------------------------- layouts
 #: State vector layout (name → index). 0-10: dynamic states; 11-20: integrals (reset each step).
