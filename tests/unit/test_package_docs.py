@@ -83,3 +83,14 @@ def test_the_library_never_imports_a_shim() -> None:
     out = subprocess.run([sys.executable, "-W", "error::DeprecationWarning", "-c", code],
                          capture_output=True, text=True, timeout=300, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_every_package_is_installed() -> None:
+    """pyproject lists every package of the tree (an unlisted one is missing from a wheel)."""
+    import tomllib
+
+    listed = set(tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))
+                 ["tool"]["setuptools"]["packages"])
+    tree = {".".join(p.parent.relative_to(REPO).parts)
+            for p in (REPO / "imunoise").rglob("__init__.py")}
+    assert tree - listed == set(), f"add to [tool.setuptools] packages: {sorted(tree - listed)}"
