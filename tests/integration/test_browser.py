@@ -26,7 +26,6 @@ pytest.importorskip("playwright.sync_api", reason="the playwright package is not
 
 from imunoise import pipeline as analysis
 from imunoise import recording, report
-
 from tests.browser import (
     CHROMIUM,
     BrowserPage,

@@ -10,7 +10,6 @@ import pytest
 
 from imunoise import pipeline as analysis
 from imunoise import recording
-
 from tests.service_helpers import running_server, wait_job
 
 

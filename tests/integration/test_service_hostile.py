@@ -23,7 +23,6 @@ import numpy as np
 import pytest
 
 from imunoise import recording
-
 from tests.service_helpers import Server, running_server, wait_job
 
 TOKEN = "s3cret-token"

@@ -23,7 +23,6 @@ from imunoise.stats.edf import (
     greenhall_edf,
     totdev_edf,
 )
-
 from tests.conftest import REFERENCE
 
 PHASE_DAT_DIR = REFERENCE / "phase_dat"

@@ -15,7 +15,6 @@ from imunoise.stats.noise_id import (
     flicker_pm_ratio,
     identify_noise,
 )
-
 from tests.conftest import REFERENCE
 
 PHASE_DAT_DIR = REFERENCE / "phase_dat"
