@@ -2,6 +2,7 @@
 
     python benchmarks/service_bench.py [--hours 1] [--rate 200] [--clients 50]
                                        [--requests 2000] [--workers 2] [--keep DIR]
+                                       [--health-uploads 20] [--health-rows 20000]
 
 1. Writes a static 6-channel recording (white + random walk, ``--hours`` at ``--rate`` Hz; 1 h at
    200 Hz is 720 000 rows, ~65 MB of CSV) with the header ``t [s],gyro_x [rad/s],..``.
@@ -15,6 +16,12 @@
    machine the httpx clients (50 threads, one GIL) need more CPU than the server; so the same
    load is then sent by a lean client too (asyncio streams, one keep-alive connection per
    client, minimal HTTP/1.1), whose figures are the server's own (``--client`` picks one).
+4. ``GET /health`` latency while ``--health-uploads`` clients upload a small recording
+   (``--health-rows`` rows, 100 Hz, 6 channels) at once and their analyses run: one prober
+   every 50 ms, p50 / p95 / max split into the upload phase (until every 201) and the analysis
+   phase (until every job has finished), with the most active jobs it saw. (The integration
+   test ``test_concurrent_uploads_all_succeed_while_health_answers`` checks that /health
+   answers 200 meanwhile; how fast is measured here, not asserted there.)
 
 Targets (issue 4 §3): upload + analysis <= 10 s end to end; p95 <= 50 ms for both GETs under 50
 concurrent clients. Exits 0 either way (a benchmark reports; it does not fail).
@@ -195,6 +202,84 @@ def hammer_lean(url: str, path: str, clients: int, total: int) -> tuple[list[flo
     return asyncio.run(_lean(host, int(port), path, clients, total))
 
 
+def small_csv(rows: int, seed: int = 3) -> bytes:
+    """A small 6-channel static recording (white + random walk) at 100 Hz, as CSV bytes."""
+    rng = np.random.default_rng(seed)
+    cols = [1e-3 * rng.standard_normal(rows) + w * np.cumsum(rng.standard_normal(rows))
+            for w in (1e-5, 1e-4, 3e-4, 1e-5, 1e-4, 3e-4)]
+    data = np.column_stack([np.arange(rows) / 100.0, *cols[:3], *(10.0 * c for c in cols[3:])])
+    lines = [HEADER] + [",".join(f"{v:.9g}" for v in row) for row in data]
+    return ("\n".join(lines) + "\n").encode("ascii")
+
+
+def health_during_uploads(url: str, uploads: int, rows: int) -> dict[str, object]:
+    """``GET /health`` probed every 50 ms while ``uploads`` clients upload at once and their
+    analyses run; returns the latencies (s) per phase, the failures and the most active jobs."""
+    body = small_csv(rows)
+    phase = ["upload"]
+    probes: list[tuple[str, float, int, int]] = []  # (phase, latency s, status, active jobs)
+    done = threading.Event()
+
+    def probe() -> None:
+        with httpx.Client(base_url=url, timeout=30.0) as c:
+            c.get("/health")  # connect outside the measurement
+            while not done.is_set():
+                t = time.perf_counter()
+                try:
+                    r = c.get("/health")
+                    status = r.status_code
+                    active = int(r.json().get("active_jobs", -1)) if status == 200 else -1
+                except httpx.HTTPError:
+                    status, active = -1, -1
+                probes.append((phase[0], time.perf_counter() - t, status, active))
+                time.sleep(0.05)
+
+    results: list[httpx.Response | None] = [None] * uploads
+
+    def upload(i: int) -> None:
+        with httpx.Client(base_url=url, timeout=600.0) as c:
+            results[i] = c.post("/recordings", files={"file": (f"h{i}.csv", body, "text/csv")},
+                                data={"name": f"health-{i}"})
+
+    prober = threading.Thread(target=probe)
+    prober.start()
+    try:
+        threads = [threading.Thread(target=upload, args=(i,)) for i in range(uploads)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        phase[0] = "analysis"
+        jobs = [r.json()["job_id"] for r in results if r is not None and r.status_code == 201]
+        with httpx.Client(base_url=url, timeout=60.0) as c:
+            pending = set(jobs)
+            while pending:
+                pending = {j for j in pending
+                           if c.get(f"/jobs/{j}").json()["status"] not in ("succeeded", "failed")}
+                time.sleep(0.1)
+    finally:
+        done.set()
+        prober.join()
+    return {"probes": probes, "created": len(jobs), "uploads": uploads}
+
+
+def print_health(h: dict[str, object]) -> None:
+    probes = h["probes"]
+    assert isinstance(probes, list)
+    print(f"GET /health during {h['uploads']} concurrent uploads ({h['created']} created) and "
+          "their analyses:")
+    for name in ("upload", "analysis"):
+        lat = [dt for ph, dt, _, _ in probes if ph == name]
+        bad = sum(1 for ph, _, st, _ in probes if ph == name and st != 200)
+        active = max((a for ph, _, _, a in probes if ph == name), default=-1)
+        if not lat:
+            print(f"  {name} phase: no probe")
+            continue
+        p50, p95 = (1e3 * pct(lat, q) for q in (50, 95))
+        print(f"  {name} phase: {len(lat)} probes, p50 {p50:.1f} ms, p95 {p95:.1f} ms, max "
+              f"{1e3 * max(lat):.1f} ms; {bad} not 200; up to {active} active jobs")
+
+
 def cpu_seconds(pid: int) -> float:
     """User + system CPU time of a process (all its threads), s."""
     with open(f"/proc/{pid}/stat", encoding="ascii") as fh:
@@ -216,6 +301,10 @@ def main() -> int:
     p.add_argument("--client", choices=("httpx", "lean", "both"), default="both",
                    help="load generator of the latency part (default both)")
     p.add_argument("--keep", metavar="DIR", help="keep the CSV and data directory here")
+    p.add_argument("--health-uploads", type=int, default=20,
+                   help="concurrent uploads during the /health probe (0: skip it)")
+    p.add_argument("--health-rows", type=int, default=20_000,
+                   help="rows of each of those uploads (100 Hz, 6 channels)")
     args = p.parse_args()
 
     tmp = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="imunoise-bench-"))
@@ -257,6 +346,8 @@ def main() -> int:
                       f"{TARGET_P95_MS:g} ms: {ok}), p99 {p99:.1f} ms, {len(lat) / wall:.0f} "
                       f"req/s; server CPU {1e6 * cpu:.0f} us/request "
                       f"({100 * cpu * len(lat) / wall:.0f} % of a core); {errors} errors")
+        if args.health_uploads > 0:
+            print_health(health_during_uploads(url, args.health_uploads, args.health_rows))
     finally:
         proc.terminate()
         try:

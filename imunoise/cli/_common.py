@@ -17,32 +17,10 @@ import numpy as np
 from imunoise.errors import ImunoiseError
 
 __all__ = ["TIME_UNITS", "add_loader_options", "add_stat_options", "dumps", "fmt",
-           "index_or_name", "load_from_args", "model_from_args", "pairs", "parse_taus",
-           "progress_printer", "read_toml", "write_json"]
+           "load_from_args", "model_from_args", "parse_taus", "progress_printer", "read_toml",
+           "write_json"]
 
 TIME_UNITS = ("s", "ms", "us", "ns")
-
-
-def pairs(text: str | None, option: str) -> dict[str, str] | None:
-    """Parse ``NAME=VALUE,NAME=VALUE`` option text."""
-    if text is None:
-        return None
-    out: dict[str, str] = {}
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        if "=" not in part:
-            raise ImunoiseError(f"{option}: expected NAME=VALUE pairs separated by commas, "
-                                f"got {part!r}")
-        key, value = part.split("=", 1)
-        out[key.strip()] = value.strip()
-    return out
-
-
-def index_or_name(text: str) -> str | int:
-    text = text.strip()
-    return int(text) if text.lstrip("-").isdigit() else text
 
 
 def add_loader_options(p: argparse.ArgumentParser) -> None:
@@ -50,14 +28,19 @@ def add_loader_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("recording loader options")
     g.add_argument("--rate", type=float, help="sample rate, Hz (default: from the time column)")
     g.add_argument("--time-column", help="time column name or index (default: auto-detect)")
-    g.add_argument("--time-unit", choices=TIME_UNITS, default="s",
-                   help="unit of the time column (integer ms/us/ns timestamps), default s")
+    g.add_argument("--time-unit", choices=TIME_UNITS,
+                   help="unit of the time column (integer ms/us/ns timestamps) when the header "
+                        "gives none, default s; must agree with the header's unit")
     g.add_argument("--columns", help="channels to use, NAME,NAME,.. or indices "
                                      "(default: every non-time column)")
-    g.add_argument("--gyro-unit", help="unit of every gyro channel (rad/s, deg/s, dps, mdps, "
-                                       "deg/h)")
-    g.add_argument("--accel-unit", help="unit of every accelerometer channel (m/s^2, g, mg, ug)")
-    g.add_argument("--units", help="per-channel units, NAME=UNIT,..")
+    g.add_argument("--gyro-unit", help="unit of every gyro channel without one in the header: "
+                                       "any angular rate (rad/s, deg/s, dps, mdps, mrad/s, "
+                                       "deg/h, ...); must agree with a header unit")
+    g.add_argument("--accel-unit", help="unit of every accelerometer channel without one in the "
+                                        "header: any acceleration (m/s^2, g, mg, ug, mGal, "
+                                        "...); must agree with a header unit")
+    g.add_argument("--units", help="per-channel units, NAME=UNIT,.. (must agree with a header "
+                                   "unit)")
     g.add_argument("--kinds", help="per-channel kinds, NAME=gyro|accel|other,..")
     g.add_argument("--gaps", choices=("refuse", "split", "fill"), default="refuse",
                    help="what to do with dropped samples: refuse (default), split into "
@@ -67,19 +50,19 @@ def add_loader_options(p: argparse.ArgumentParser) -> None:
 def load_from_args(args: argparse.Namespace) -> Any:
     """Load the recording named by ``args.recording`` (or the bundled example)."""
     from imunoise import recording
+    from imunoise.recording.options import index_or_name, parse_columns, parse_pairs
 
     path = args.recording if args.recording else recording.example_path()
-    columns = None
-    if args.columns:
-        columns = [index_or_name(c) for c in args.columns.split(",") if c.strip()]
-    time_column = index_or_name(args.time_column) if args.time_column else None
+    columns = parse_columns(args.columns, "--columns")
+    time_column = index_or_name(args.time_column, "--time-column") if args.time_column else None
     with warnings.catch_warnings():
         # the loader also emits its findings as RecordingWarning; the CLI prints rec.warnings
         warnings.simplefilter("ignore", recording.RecordingWarning)
         return recording.load(
             path, rate=args.rate, time_column=time_column, time_unit=args.time_unit,
             columns=columns, gyro_unit=args.gyro_unit, accel_unit=args.accel_unit,
-            units=pairs(args.units, "--units"), kinds=pairs(args.kinds, "--kinds"),
+            units=parse_pairs(args.units, "--units") or None,
+            kinds=parse_pairs(args.kinds, "--kinds") or None,
             gaps=args.gaps,
         )
 

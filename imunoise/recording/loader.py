@@ -31,10 +31,15 @@ Name rules (case-insensitive; ``. - / : space`` count as ``_``; a ``prefix_`` su
 * otherwise the unit decides (an angular-rate unit means gyro, an acceleration unit accel),
   else ``"other"``. ``kinds={name: kind}`` overrides all of this.
 
-Units: ``units={name: unit}``, else the header unit, else ``gyro_unit`` / ``accel_unit`` by kind.
-A gyro or accel channel without a unit is an error (no silent rad/s vs deg/s guess); an
-``"other"`` channel keeps its values and its unit string (``"1"`` when none). Time: the same
-order, then ``time_unit``; integer ms/us/ns timestamps are kept exact (int64) before scaling.
+Units: the header unit, else ``units={name: unit}``, else ``gyro_unit`` / ``accel_unit`` by
+kind. A unit given by option for a column whose header has one must agree with it (the same
+factor to SI, e.g. ``dps`` and ``deg/s``); a disagreeing one is an error naming the column, both
+units, the file and the option, never silently ignored or applied. A gyro or accel channel
+without a unit is an error (no silent rad/s vs deg/s guess); gyro units are any angular rate and
+accel units any acceleration the datasheet unit table reads (``mrad/s``, ``mGal`` ...; see
+:mod:`imunoise.recording.units`). An ``"other"`` channel keeps its values and its unit string
+(``"1"`` when none). Time: the same order, then ``time_unit`` (s when none), which is one of
+s, ms, us, ns; integer ms/us/ns timestamps are kept exact (int64) before scaling.
 
 Checks (text positions are 1-based file line numbers, arrays give 0-based row indices):
 NaN/inf, too few samples, non-increasing timestamps and gaps (intervals > GAP_FACTOR x the median
@@ -68,7 +73,7 @@ from imunoise.recording.units import (
     KINDS,
     SI_UNITS,
     TIME_UNITS,
-    norm_unit,
+    agree,
     parse_unit,
     supported,
     unit_family,
@@ -202,7 +207,7 @@ def example_path() -> Path:
 
 
 def load(path: str | os.PathLike[str], *, rate: float | None = None,
-         time_column: str | int | None = None, time_unit: str = "s",
+         time_column: str | int | None = None, time_unit: str | None = None,
          columns: Sequence[str | int] | None = None, gyro_unit: str | None = None,
          accel_unit: str | None = None, units: Mapping[str, str] | None = None,
          kinds: Mapping[str, str] | None = None, gaps: str = "refuse",
@@ -218,14 +223,17 @@ def load(path: str | os.PathLike[str], *, rate: float | None = None,
         and disagree by more than 1 %, ``rate`` is used and a warning is issued.
     time_column : str or int, optional
         Time column name or 0-based index. Default: the first column with a time-like name.
-    time_unit : {"s", "ms", "us", "ns"}
-        Unit of the time column when neither ``units`` nor the header gives one.
+    time_unit : {"s", "ms", "us", "ns"}, optional
+        Unit of the time column when neither ``units`` nor the header gives one (default s);
+        given and disagreeing with the header's unit, an error.
     columns : sequence of str or int, optional
         Channels to load, by name or 0-based file column index. Default: all but the time column.
     gyro_unit, accel_unit : str, optional
-        Unit of every gyro / accel channel without a unit in ``units`` or in the header.
+        Unit of every gyro / accel channel without a unit in ``units`` or in the header; a
+        channel whose header unit disagrees with it is an error.
     units : mapping of str to str, optional
-        ``{column name: unit}``; beats header units. May include the time column.
+        ``{column name: unit}``; beats ``gyro_unit`` / ``accel_unit``, must agree with the
+        column's header unit when it has one. May include the time column.
     kinds : mapping of str to str, optional
         ``{channel name: "gyro" | "accel" | "other"}``; beats the name rules.
     gaps : {"refuse", "split", "fill"}
@@ -244,12 +252,13 @@ def load(path: str | os.PathLike[str], *, rate: float | None = None,
     Raises
     ------
     RecordingError
-        Any problem with the file or the options; the message names file, line/row, column.
+        Any problem with the file or the options (an option contradicting the header's unit
+        too); the message names file, line/row, column.
     InsufficientDataError
         Fewer than ``min_samples`` samples.
     """
     label = Path(os.fspath(path)).name
-    _check_options(label, rate, gaps, min_samples, gyro_unit, accel_unit, kinds)
+    _check_options(label, rate, gaps, min_samples, gyro_unit, accel_unit, time_unit, kinds)
     reader = _textio.open_source(Path(os.fspath(path)), label)
     try:
         return _load(reader, label, rate, time_column, time_unit, columns, gyro_unit, accel_unit,
@@ -264,7 +273,7 @@ def _positive(x: object) -> bool:
 
 
 def _check_options(label: str, rate: float | None, gaps: str, min_samples: int,
-                   gyro_unit: str | None, accel_unit: str | None,
+                   gyro_unit: str | None, accel_unit: str | None, time_unit: str | None,
                    kinds: Mapping[str, str] | None) -> None:
     if rate is not None and not _positive(rate):
         raise RecordingError(f"{label}: rate must be a finite number > 0 Hz, got {rate!r}")
@@ -272,7 +281,8 @@ def _check_options(label: str, rate: float | None, gaps: str, min_samples: int,
         raise RecordingError(f"{label}: gaps must be 'refuse', 'split' or 'fill', got {gaps!r}")
     if not isinstance(min_samples, Integral) or min_samples < 1:
         raise RecordingError(f"{label}: min_samples must be an integer >= 1, got {min_samples!r}")
-    for opt, unit, kind in (("gyro_unit", gyro_unit, "gyro"), ("accel_unit", accel_unit, "accel")):
+    for opt, unit, kind in (("gyro_unit", gyro_unit, "gyro"), ("accel_unit", accel_unit, "accel"),
+                            ("time_unit", time_unit, "time")):
         if unit is not None:
             try:
                 parse_unit(unit, kind)
@@ -284,7 +294,7 @@ def _check_options(label: str, rate: float | None, gaps: str, min_samples: int,
 
 
 def _load(reader: _textio.Reader, label: str, rate: float | None, time_column: str | int | None,
-          time_unit: str, columns: Sequence[str | int] | None, gyro_unit: str | None,
+          time_unit: str | None, columns: Sequence[str | int] | None, gyro_unit: str | None,
           accel_unit: str | None, units: Mapping[str, str] | None,
           kinds: Mapping[str, str] | None, gaps: str, min_samples: int) -> Recording:
     names, header_units = _textio.split_name_unit(reader.fields)
@@ -314,7 +324,8 @@ def _load(reader: _textio.Reader, label: str, rate: float | None, time_column: s
     kind_of = {res(k, "channel in kinds"): v for k, v in (kinds or {}).items()}
     ch_kinds, ch_units, factors = [], [], []
     for j in chans:
-        given = unit_of.get(j, header_units[j])
+        header = header_units[j]
+        given = header if header is not None else unit_of.get(j)
         kind = kind_of.get(j) or infer_kind(names[j])
         if kind == "other" and j not in kind_of and given is not None:
             family = unit_family(given)
@@ -330,23 +341,31 @@ def _load(reader: _textio.Reader, label: str, rate: float | None, time_column: s
         try:
             si, factor = parse_unit(given or "", kind)
         except InputError as exc:
-            raise RecordingError(f"{label}: channel {names[j]!r}: {exc}") from exc
+            origin = " (unit from the file's header)" if header is not None else ""
+            raise RecordingError(f"{label}: channel {names[j]!r}{origin}: {exc}") from exc
+        if header is not None:  # an option must agree with the file, never silently lose
+            agree(label, names[j], kind, header, unit_of.get(j), "units")
+            agree(label, names[j], kind, header,
+                   {"gyro": gyro_unit, "accel": accel_unit}.get(kind), f"{kind}_unit")
         ch_kinds.append(kind)
         ch_units.append(si)
         factors.append(factor)
     if tcol is None and rate is None:
         raise RecordingError(f"{label}: no time column found and no rate given; pass rate= (Hz) "
                              f"or time_column= (columns: {', '.join(names)})")
-    t_unit = unit_of.get(tcol, header_units[tcol]) if tcol is not None else None
-    if t_unit and time_unit != "s" and norm_unit(t_unit) != norm_unit(time_unit):
-        raise RecordingError(f"{label}: time_unit={time_unit!r} contradicts the header unit "
-                             f"{t_unit!r} of {names[tcol or 0]!r}; use units={{"
-                             f"{names[tcol or 0]!r}: ...}} to override the header")
+    t_header = header_units[tcol] if tcol is not None else None
+    t_unit = t_header if t_header is not None else unit_of.get(tcol) if tcol is not None else None
     try:
-        t_factor = parse_unit(t_unit or time_unit, "time")[1]
+        t_factor = parse_unit(t_unit or time_unit or "s", "time")[1]
     except InputError as exc:
         what = f"time column {names[tcol or 0]!r}" if t_unit else "time_unit"
         raise RecordingError(f"{label}: {what}: {exc}") from exc
+    if tcol is not None and t_unit is not None:
+        source = ("the file's header" if t_header is not None
+                  else f"units={{{names[tcol]!r}: {t_unit!r}}}")
+        if t_header is not None:
+            agree(label, names[tcol], "time", t_header, unit_of.get(tcol), "units")
+        agree(label, names[tcol], "time", t_unit, time_unit, "time_unit", source)
     used = ([tcol] if tcol is not None else []) + chans
     t_raw, data, exact, line_of = reader.read(
         used, 0 if tcol is not None and t_factor < 1 else None, lambda j: names[j],

@@ -58,7 +58,7 @@ from imunoise.specs.unit_tables import (
 )
 
 __all__ = ["KINDS", "UNIT_SPELLINGS", "UREG", "KindInfo", "Quantity", "Spelling", "UnitError",
-           "alternatives", "describe", "format_value", "from_si", "parse", "to_si"]
+           "alternatives", "describe", "format_value", "from_si", "parse", "read_unit", "to_si"]
 
 
 class UnitError(InputError):
@@ -482,6 +482,25 @@ def parse(text: str, kind: str) -> Quantity:
             gap = " " if gap[0].isspace() and gap[-1].isspace() else ""
         unit_text += gap + text[t.start:t.end]
     return Quantity(value, info.name, info.si_unit, text, number, unit_text, tuple(quals), expr)
+
+
+def read_unit(text: str) -> tuple[float, tuple[float, float, float], str]:
+    """A plain unit (no number, no qualifier) read with the table of :func:`parse`.
+
+    ``"mrad/s"`` → ``(0.001, (1, 0, -1), "an angular rate (rad·s^-1)")``: the factor to SI, the
+    exponents of (angle, length, time) and what the unit measures (for messages). Raises
+    :class:`UnitError` for empty or over-long (> 100 characters) text, an unknown unit (named),
+    bad syntax, or a qualifier such as ``rms``.
+    """
+    if not isinstance(text, str) or not text.strip() or len(text) > 100:
+        raise UnitError(f"a unit is a text of 1 to 100 characters, got {str(text)[:40]!r}")
+    s = text.translate(_CHAR_MAP)
+    toks, quals = _strip_qualifiers(_lex(s, 0, len(s), text))
+    if quals:
+        raise UnitError(f"the unit {text!r} carries the qualifier(s) {', '.join(quals)}")
+    factor, dims = _evaluate(_Parser(toks, text).parse())
+    noun = _DIM_NOUNS.get(dims)
+    return factor, dims, f"{noun} ({_dims_text(dims)})" if noun else f"in {_dims_text(dims)}"
 
 
 def to_si(text: str, kind: str) -> float:

@@ -16,7 +16,8 @@ from starlette.datastructures import UploadFile
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from imunoise import recording
-from imunoise.errors import ImunoiseError, UnsupportedFormatError
+from imunoise.errors import ImunoiseError, InputError, UnsupportedFormatError
+from imunoise.recording import options
 from imunoise.service.deps import BodyTooLarge, executor_of, require_token, settings_of, store_of
 from imunoise.service.jobs import QueueFullError
 from imunoise.service.schemas import Created, RecordingInfo
@@ -33,7 +34,6 @@ _CONTENT_TYPES = {"text/csv": ".csv", "text/tab-separated-values": ".tsv",
                   "text/plain": ".txt", "application/x-npy": ".npy",
                   "application/x-npz": ".npz"}
 _ID = re.compile(r"^[0-9a-f]{32}$")
-_INDEX = re.compile(r"[0-9]+")  # ASCII digits only: str.isdigit() also accepts '²', '①', ...
 #: The multipart parser's own cap on a text field, as a multiple of the per-field limit: fields
 #: up to it are measured and named in the 422; longer ones are cut off by the parser.
 _PARSER_SLACK = 16
@@ -88,25 +88,18 @@ def _check_name(value: str, what: str, *, allow_slash: bool) -> str:
     return value
 
 
-def _pairs(text: str | None, what: str) -> dict[str, str] | None:
-    if text is None or text == "":
-        return None
-    out = {}
-    for part in text.split(","):
-        if "=" not in part:
-            raise HTTPException(422, f"{what}: expected NAME=VALUE pairs, got {part!r}")
-        k, v = part.split("=", 1)
-        out[k.strip()] = v.strip()
-    return out
-
-
-def _index_or_name(text: str) -> int | str:
-    """A column given as a 0-based index (ASCII digits) or by name."""
-    text = text.strip()
-    return int(text) if _INDEX.fullmatch(text) else text
-
-
 def _loader_kwargs(opts: dict[str, str]) -> dict[str, Any]:
+    """The loader's keyword arguments from the form fields / query parameters (422 if bad).
+
+    The text options are parsed by :mod:`imunoise.recording.options`, as on the command line.
+    """
+    try:
+        return _parse_options(opts)
+    except InputError as exc:
+        raise HTTPException(422, str(exc)) from None
+
+
+def _parse_options(opts: dict[str, str]) -> dict[str, Any]:
     kw: dict[str, Any] = {}
     if opts.get("rate"):
         try:
@@ -118,11 +111,10 @@ def _loader_kwargs(opts: dict[str, str]) -> dict[str, Any]:
         if opts.get(key):
             kw[key] = opts[key]
     if opts.get("time_column"):
-        kw["time_column"] = _index_or_name(opts["time_column"])
-    if opts.get("columns"):
-        kw["columns"] = [_index_or_name(c) for c in opts["columns"].split(",") if c.strip()]
-    kw["units"] = _pairs(opts.get("units"), "units")
-    kw["kinds"] = _pairs(opts.get("kinds"), "kinds")
+        kw["time_column"] = options.index_or_name(opts["time_column"], "time_column")
+    kw["columns"] = options.parse_columns(opts.get("columns"), "columns")
+    kw["units"] = options.parse_pairs(opts.get("units"), "units") or None
+    kw["kinds"] = options.parse_pairs(opts.get("kinds"), "kinds") or None
     return kw
 
 

@@ -153,3 +153,66 @@ def test_serve_rejects_bad_limits(capsys: pytest.CaptureFixture[str]) -> None:
     assert "--max-queue" in capsys.readouterr().err
     assert main(["serve", "--job-timeout", "-1"]) == 2
     assert "--job-timeout" in capsys.readouterr().err
+
+
+# -- loader options: units and NAME=VALUE parsing ---------------------------------------------
+
+def _rec(tmp_path: Path, header: str, n: int = 400) -> Path:
+    rng = np.random.default_rng(5)
+    k = header.count(",")
+    path = tmp_path / "rec.csv"
+    rows = np.column_stack([np.arange(n) / 100.0, 1e-3 * rng.standard_normal((n, k))])
+    path.write_text(header + "\n" + "\n".join(",".join(f"{v:.9g}" for v in r) for r in rows)
+                    + "\n")
+    return path
+
+
+def test_unit_option_contradicting_the_header_is_a_one_line_error(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _rec(tmp_path, "t [s],gyro_x [rad/s],accel_z [g]")
+    assert main(["allan", str(path), "--gyro-unit", "deg/s"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    for word in ("rec.csv", "'gyro_x'", "'rad/s'", "'deg/s'", "--gyro-unit"):
+        assert word in err, err
+    assert main(["allan", str(path), "--accel-unit", "mg"]) == 2
+    assert "--accel-unit mg" in capsys.readouterr().err
+    assert main(["allan", str(path), "--units", "gyro_x=deg/s"]) == 2
+    assert "--units gyro_x=deg/s" in capsys.readouterr().err
+    # agreeing spellings are fine
+    out = tmp_path / "ok.json"
+    assert main(["allan", str(path), "--gyro-unit", "rad/s", "--units", "accel_z=G",
+                 "--stats", "adev", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["channels"]["gyro_x"]["unit"] == "rad/s"
+
+
+def test_unit_options_apply_without_header_units(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    path = _rec(tmp_path, "t,gyro_x,accel_z")
+    out = tmp_path / "a.json"
+    assert main(["allan", str(path), "--time-unit", "s", "--gyro-unit", "mrad/s",
+                 "--units", "accel_z=mGal", "--stats", "adev", "--taus", "1",
+                 "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["rate_hz"] == pytest.approx(100.0)
+    raw = np.loadtxt(path, delimiter=",", skiprows=1)
+    ref = allan.deviation(raw[:, 1] * 1e-3, 100.0, "adev", taus=1)
+    np.testing.assert_allclose(doc["channels"]["gyro_x"]["stats"]["adev"]["deviation"],
+                               ref.deviation[:, 0], rtol=1e-12)
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--units", "gyro_x"], ("--units", "NAME=VALUE", "'gyro_x'")),
+    (["--units", "gyro_x=deg/s,gyro_x=rad/s"], ("--units", "'gyro_x'", "twice")),
+    (["--kinds", "=gyro"], ("--kinds", "empty name")),
+    (["--kinds", "gyro_x="], ("--kinds", "empty value")),
+    (["--units", "gx=" + "x" * 1000], ("--units", "too long", "256")),
+    (["--columns", "gyro_x,\u00b2"], ("column", "'\u00b2'")),  # a name, not int('²')
+])
+def test_bad_option_text_is_a_one_line_error(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                             args: list[str], words: tuple[str, ...]) -> None:
+    path = _rec(tmp_path, "t,gyro_x [rad/s]")
+    assert main(["allan", str(path), *args]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.count("\n") == 1 and len(err) < 600, err
+    assert all(w in err for w in words), err

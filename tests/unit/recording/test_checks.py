@@ -12,7 +12,6 @@ from imunoise.constants import (
 )
 from imunoise.errors import InsufficientDataError, RecordingError
 from imunoise.recording import RecordingWarning, load
-
 from tests.unit.recording.test_loader import HEADER, _table, _text, _write
 
 

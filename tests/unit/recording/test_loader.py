@@ -304,9 +304,11 @@ def test_parse_unit(unit: str, kind: str, si: str, factor: float) -> None:
 
 
 def test_parse_unit_errors() -> None:
-    with pytest.raises(InputError, match=r"not valid for a accel channel.*supported: m/s\^2"):
+    with pytest.raises(InputError, match=r"'deg/s' is an angular rate.*not valid for an accel "
+                                         r"channel: it would fit a gyro channel.*m/s\^2"):
         parse_unit("deg/s", "accel")
-    with pytest.raises(InputError, match="unknown gyro unit 'furlong/s'; supported: rad/s"):
+    with pytest.raises(InputError, match=r"unknown gyro unit 'furlong/s' \(unknown unit "
+                                         r"'furlong'.*supported: any angular rate, e.g. rad/s"):
         parse_unit("furlong/s", "gyro")
 
 
@@ -333,12 +335,13 @@ def test_unit_errors(tmp_path: Path) -> None:
         load(path, gyro_unit="deg/s")
     rec = load(path, gyro_unit="deg/s", accel_unit="m/s^2", units={"gyro_z": "rad/s"})
     np.testing.assert_array_equal(rec.data[:, 2], table[:, 3])
-    with pytest.raises(RecordingError, match=r"channel 'ax'.*'deg/s' is an angular-rate unit"):
+    with pytest.raises(RecordingError, match=r"channel 'ax': unit 'deg/s' is an angular rate"):
         load(path, gyro_unit="deg/s", units={"ax": "deg/s"})
-    with pytest.raises(RecordingError, match=r"gyro_unit: unknown gyro unit 'rpm'; supported"):
-        load(path, gyro_unit="rpm")
+    with pytest.raises(RecordingError, match=r"gyro_unit: unknown gyro unit 'furlong/s'.*suppo"):
+        load(path, gyro_unit="furlong/s")
     bad = _write(tmp_path, "b.csv", _text(table, HEADER.replace("ax [g]", "ax [deg/s]")))
-    with pytest.raises(RecordingError, match=r"b.csv: channel 'ax'.*angular-rate unit"):
+    with pytest.raises(RecordingError, match=r"b.csv: channel 'ax' \(unit from the file's "
+                                             r"header\): unit 'deg/s' is an angular rate"):
         load(bad)
     with pytest.raises(RecordingError, match=r"kinds\['ax'\] = 'magnet'"):
         load(path, kinds={"ax": "magnet"})
@@ -377,15 +380,24 @@ def test_integer_ns_timestamps_exact(tmp_path: Path) -> None:
 
 def test_time_unit_conflicts(tmp_path: Path) -> None:
     path = _write(tmp_path, "t.csv", _text(_table()))
-    with pytest.raises(RecordingError, match="time_unit='ms' contradicts the header unit 's'"):
+    with pytest.raises(RecordingError, match=r"t.csv: column 't': the option time_unit='ms' "
+                                             r"\(--time-unit ms\) contradicts the unit 's'"):
         load(path, time_unit="ms")
+    assert load(path, time_unit="s").rate_hz == pytest.approx(100.0)  # agrees: fine
+    noheader = _write(tmp_path, "t2.csv", _text(_table(), HEADER.replace("t [s]", "t")))
     with pytest.raises(RecordingError, match=r"time column 't': unknown time unit 'fortnight'"):
-        load(path, rate=1.0, time_column=None, columns=[1], kinds={"gyro_x": "gyro"},
-             units={"t": "fortnight"})
+        load(noheader, units={"t": "fortnight"})
+    with pytest.raises(RecordingError, match=r"the option time_unit='s' .*contradicts the unit "
+                                             r"'ms' in units=\{'t': 'ms'\}"):
+        load(noheader, units={"t": "ms"}, time_unit="s")
     raw = _write(tmp_path, "r.csv", _text(_table(), None))
-    with pytest.raises(RecordingError, match="time_unit: unknown time unit 'minutes'"):
+    with pytest.raises(RecordingError, match="time_unit: time unit 'minutes' is not supported "
+                                             "for a time column: only s, ms, us"):
         load(raw, rate=1.0, time_unit="minutes")
-    rec = load(path, units={"t": "ms"}, rate=100_000.0)
+    # units= for a time column with a header unit must agree with it (no silent override)
+    with pytest.raises(RecordingError, match=r"units=\{'t': 'ms'\}.*contradicts the unit 's'"):
+        load(path, units={"t": "ms"}, rate=100_000.0)
+    rec = load(noheader, units={"t": "ms"}, rate=100_000.0)
     assert rec.time is not None and rec.time[1] == pytest.approx(1e-5)
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import asyncio
 import json
 from collections.abc import Awaitable, Callable, Coroutine
+from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -14,8 +15,10 @@ import pytest
 from fastapi import HTTPException, Request
 from starlette.types import Message
 
+from imunoise.errors import RecordingError
+from imunoise.recording.options import index_or_name
 from imunoise.service.deps import BodyLimit, BodyTooLarge, require_token
-from imunoise.service.routes.recordings import _check_name, _index_or_name, _suffix
+from imunoise.service.routes.recordings import _check_name, _loader_kwargs, _suffix, _validate
 
 
 def run(coro: Coroutine[Any, Any, None]) -> None:
@@ -185,10 +188,32 @@ def test_file_names_take_no_separator(name: str) -> None:
 
 
 def test_index_or_name() -> None:
-    assert _index_or_name(" 3 ") == 3
-    assert _index_or_name("\u00b2") == "\u00b2"  # a superscript digit is a name, not int()
-    assert _index_or_name("\u0663") == "\u0663"  # an Arabic-Indic digit too
-    assert _index_or_name("gyro_x") == "gyro_x"
+    assert index_or_name(" 3 ") == 3
+    assert index_or_name("\u00b2") == "\u00b2"  # a superscript digit is a name, not int()
+    assert index_or_name("\u0663") == "\u0663"  # an Arabic-Indic digit too
+    assert index_or_name("gyro_x") == "gyro_x"
+
+
+def test_loader_kwargs_use_the_shared_option_parser() -> None:
+    """The form fields / query parameters are read by imunoise.recording.options, like the
+    CLI's loader options; its errors become a 422 naming the field."""
+    kw = _loader_kwargs({"units": "gyro_x=deg/s, ax = mg,", "kinds": "t2=other",
+                         "columns": "gyro_x,3", "time_column": "0", "gyro_unit": "dps",
+                         "rate": "100"})
+    assert kw == {"rate": 100.0, "gyro_unit": "dps", "time_column": 0,
+                  "columns": ["gyro_x", 3], "units": {"gyro_x": "deg/s", "ax": "mg"},
+                  "kinds": {"t2": "other"}}
+    assert _loader_kwargs({"units": "", "kinds": ""}) == {"columns": None, "units": None,
+                                                          "kinds": None}
+    for field, value, words in [("units", "nonsense", ("units", "'nonsense'", "NAME=VALUE")),
+                                ("kinds", "a=gyro,a=accel", ("kinds", "'a'", "twice")),
+                                ("units", "gx=" + "u" * 5000, ("units", "too long")),
+                                ("columns", "a,b\x00", ("columns", "control"))]:
+        with pytest.raises(HTTPException) as err:
+            _loader_kwargs({field: value})
+        assert err.value.status_code == 422
+        assert all(w in err.value.detail for w in words), err.value.detail
+        assert len(err.value.detail) < 400  # a long field is not echoed back whole
 
 
 @pytest.mark.parametrize(("filename", "ctype", "fmt", "want"), [
@@ -212,3 +237,17 @@ def test_suffix_refused(filename: str | None, ctype: str | None, fmt: str | None
     with pytest.raises(HTTPException) as err:
         _suffix(filename, ctype, fmt)
     assert err.value.status_code == 415 and word in err.value.detail
+
+
+def test_unit_options_contradicting_the_header(tmp_path: Path) -> None:
+    """Form fields / query parameters reach the same loader: a unit contradicting the file's
+    header is refused (the route answers 422 with this message), an agreeing one is fine."""
+    path = tmp_path / "upload.csv"
+    path.write_text("t [s],gyro_x [rad/s],ax [g]\n" + "".join(
+        f"{i / 100},{(i * 7919) % 13 * 1e-3},{1 + (i % 5) * 1e-4}\n" for i in range(40)))
+    with pytest.raises(RecordingError, match=r"column 'gyro_x'.*gyro_unit='deg/s'.*'rad/s'"):
+        _validate(path, _loader_kwargs({"gyro_unit": "deg/s"}), 64, 10**6)
+    with pytest.raises(RecordingError, match=r"column 'ax'.*units=\{'ax': 'mg'\}.*'g'"):
+        _validate(path, _loader_kwargs({"units": "ax=mg"}), 64, 10**6)
+    rec = _validate(path, _loader_kwargs({"gyro_unit": "rad/s", "units": "ax=G"}), 64, 10**6)
+    assert rec.units == ("rad/s", "m/s^2")
