@@ -2,9 +2,10 @@
 
 Three answers to "what are this sensor's noise terms?", reported side by side:
 
-(a) :func:`fit_five_term` — weighted non-negative least squares of the Allan *variance* on the
+(a) :func:`fit_five_term` — generalised least squares of the Allan *variance* on the
     IEEE Std 952-1997 (Annex C) terms ``3Q²/τ² + N²/τ + (2 ln2/π) B² + K²τ/3 + R²τ²/2``,
-    weights from the confidence intervals, standard errors from the weighted normal equations;
+    with the covariance of the AVAR estimates across τ that the model implies
+    (:mod:`imunoise.noise.avar_covariance`); standard errors from the GLS normal equations;
 (b) :func:`readout` — the slope read-out that MATLAB, Kalibr and the ROS Allan tools print:
     N on the −½ line at τ = 1 s, K on the +½ line at τ = 3 s, B = min(ADEV)/0.664, Q on the −1
     line at τ = √3 s, R on the +1 line at τ = √2 s (seed digest §1.4);
@@ -26,6 +27,7 @@ import numpy as np
 from scipy import optimize, stats
 
 from imunoise.errors import InputError
+from imunoise.noise.avar_covariance import OavarCovariance
 from imunoise.noise.models import FLICKER_FLOOR, gauss_markov_avar
 from imunoise.stats.deviations import AllanResult
 
@@ -33,6 +35,7 @@ __all__ = [
     "ADMISSION_CONFIDENCE",
     "ADMISSION_FRACTION",
     "BI_FLOOR",
+    "NEGATIVE_Z",
     "FilterModelFit",
     "FitQuality",
     "FiveTermFit",
@@ -78,8 +81,9 @@ class FitQuality:
 class FiveTermFit:
     """IEEE-952 five-term fit (a) with standard errors (same units as the module docstring).
 
-    A coefficient the data do not support is 0 with a standard error that is the 1σ upper
-    bound implied by the fit (its std of the squared coefficient, square-rooted).
+    A coefficient the data do not resolve (squared estimate ≤ 0, reported as 0, or below one
+    standard error of it) gets as standard error its 1σ upper bound less its value,
+    ``sqrt(c²₊ + std(c²)) − c₊``; a resolved one the delta-method ``std(c²)/(2c)``.
     """
 
     Q: float
@@ -202,12 +206,116 @@ def _quality(model_dev: np.ndarray, dev: np.ndarray, lo: np.ndarray,
     return FitQuality(float(np.max(err)), float(np.mean(inside)), int(dev.size))
 
 
-#: Reweighting passes of :func:`fit_five_term` (it converges in a handful).
+#: Reweighting passes of the diagonal (start / fallback) fit (it converges in a handful).
 _IRLS_ITERATIONS = 30
+#: Most generalised-least-squares passes (covariance re-evaluated at the current model).
+_GLS_ITERATIONS = 6
+#: A squared coefficient this many standard errors below zero is removed as unsupported.
+NEGATIVE_Z: float = 3.0
+#: Eigenvalues of the AVAR covariance below this fraction of the largest are dropped.
+_EIG_FLOOR = 1e-13
+
+
+def _fit_points(res: AllanResult, channel: int) -> tuple[np.ndarray, ...]:
+    """taus, avar, lo, hi, edf of the usable points and their averaging factors and terms."""
+    taus, dev, lo, hi, edf = _channel(res, channel)
+    d = res.deviation[:, channel]
+    ok = (np.isfinite(d) & (d > 0) & np.isfinite(res.ci_low[:, channel])
+          & np.isfinite(res.ci_high[:, channel]) & (res.edf[:, channel] > 0))
+    return taus, dev**2, lo, hi, edf, res.m[ok], res.n_terms[ok]
+
+
+def _nnls(basis: np.ndarray, avar: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Squared coefficients of the NNLS fit with per-point standard deviations ``s``."""
+    a = basis / s[:, None]
+    scale = np.linalg.norm(a, axis=0)
+    scale[scale == 0] = 1.0
+    x_scaled, _ = optimize.nnls(a / scale, avar / s)
+    return np.asarray(x_scaled / scale)
+
+
+def _diagonal_fit(basis: np.ndarray, avar: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                  edf: np.ndarray) -> np.ndarray:
+    """The independent-points fit: NNLS weighted by the χ² spread of the model's variance.
+
+    First ``s = (hi² − lo²)/2``, then (iteratively reweighted) ``s = σ²_model(τ)·sqrt(2/edf)``:
+    weights taken from the measured values would favour points that fall low and bias every
+    coefficient down. The start of :func:`fit_five_term` and its fallback.
+    """
+    c2 = _nnls(basis, avar, np.maximum((hi**2 - lo**2) / 2.0, 1e-300))
+    rel = np.sqrt(2.0 / edf)
+    floor = 1e-12 * float(np.max(avar))
+    for _ in range(_IRLS_ITERATIONS):
+        prev = c2
+        c2 = _nnls(basis, avar, np.maximum(rel * np.maximum(basis @ c2, floor), 1e-300))
+        if np.allclose(c2, prev, rtol=1e-9, atol=0.0):
+            break
+    return c2
+
+
+def _single_record(res: AllanResult, m: np.ndarray, n_terms: np.ndarray,
+                   taus: np.ndarray) -> int | None:
+    """Phase points of the one gap-free record behind an OADEV, or None (other statistics,
+    pooled segments, or an AllanResult whose m, n_terms and taus do not describe one)."""
+    if res.stat != "oadev" or m.size < 2:
+        return None
+    n_phase = n_terms + 2 * m
+    if np.any(n_phase != n_phase[0]) or np.any(np.abs(taus * res.rate_hz - m) > 1e-6 * m):
+        return None
+    return int(n_phase[0])
+
+
+def _whitener(cov: np.ndarray) -> np.ndarray:
+    """W with Wᵀ W = cov⁻¹ on the well-determined subspace (eigen-decomposition)."""
+    lam, vec = np.linalg.eigh(cov)
+    keep = lam > _EIG_FLOOR * float(lam[-1])
+    return np.asarray(vec[:, keep].T / np.sqrt(lam[keep])[:, None])
+
+
+def _gls(basis: np.ndarray, avar: np.ndarray, white: np.ndarray,
+         cols: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Unconstrained GLS on the columns ``cols``: squared coefficients (5,), covariance (5, 5)
+    (NaN outside ``cols``)."""
+    a = white @ basis[:, cols]
+    b = white @ avar
+    scale = np.linalg.norm(a, axis=0)
+    scale[scale == 0] = 1.0
+    x, *_ = np.linalg.lstsq(a / scale, b, rcond=None)
+    c2 = np.zeros(5)
+    c2[cols] = x / scale
+    cov = np.full((5, 5), np.nan)
+    cov[np.ix_(cols, cols)] = np.linalg.pinv((a / scale).T @ (a / scale)) / np.outer(scale, scale)
+    return c2, cov
+
+
+def _gls_fit(basis: np.ndarray, avar: np.ndarray, start: np.ndarray,
+             covariance: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Iterated GLS: squared coefficients, their covariance on the kept terms and the full
+    five-term covariance (for the bounds of removed terms)."""
+    c2 = start
+    model = basis @ np.clip(c2, 0.0, None)
+    cov_c = full = np.full((5, 5), np.nan)
+    for _ in range(_GLS_ITERATIONS):
+        white = _whitener(covariance(np.clip(c2, 0.0, None)))
+        cols = [0, 1, 2, 3, 4]
+        c2, cov_c = _gls(basis, avar, white, cols)
+        full = cov_c
+        while len(cols) > 1:  # remove terms the data put significantly below zero
+            z = {k: c2[k] / math.sqrt(max(cov_c[k, k], 1e-300)) for k in cols}
+            worst = min(cols, key=lambda k: z[k])
+            if z[worst] >= -NEGATIVE_Z:
+                break
+            cols.remove(worst)
+            c2, cov_c = _gls(basis, avar, white, cols)
+        new_model = basis @ np.clip(c2, 0.0, None)
+        if np.allclose(new_model, model, rtol=1e-4, atol=0.0):
+            break
+        model = new_model
+    return c2, cov_c, full
 
 
 def fit_five_term(res: AllanResult, channel: int = 0) -> FiveTermFit:
-    """IEEE-952 five-term weighted non-negative least squares on the Allan variance.
+    """IEEE-952 five-term generalised least squares on the Allan variance.
 
     Parameters
     ----------
@@ -223,59 +331,70 @@ def fit_five_term(res: AllanResult, channel: int = 0) -> FiveTermFit:
 
     Notes
     -----
-    Each Allan-variance point is weighted by ``1/s²``: first with ``s = (hi² − lo²)/2``, the half
-    width of its confidence interval in variance, then (iteratively reweighted least squares)
-    with ``s = σ²_model(τ)·sqrt(2/edf)``, the standard deviation of a χ² estimate of the model's
-    variance — weights taken from the measured values would favour points that fall low and
-    bias every coefficient down. The long, uncertain taus count as little as they deserve. The
-    columns are scaled to unit norm before scipy's NNLS. Standard errors of the squared
-    coefficients come from the inverse of the weighted normal matrix restricted to the positive
-    coefficients (a 0 coefficient gets the bound from the full matrix), then by the delta method
-    ``std(c) = std(c²)/(2c)``.
+    The AVAR estimates at different τ are strongly correlated (an octave's differences share
+    their data with the next one's) and far from equally precise. The squared coefficients
+    ``c² = [Q², N², B², K², R²]`` are estimated by generalised least squares (Aitken; the
+    GMWM of Guerrier et al. 2013, J. Am. Stat. Assoc. 108, 1021-1030, on the Haar wavelet
+    variance AVAR/2) with the covariance matrix of the estimates that the current model implies
+    (:class:`imunoise.noise.avar_covariance.OavarCovariance`: Isserlis' theorem on Greenhall's
+    generalised autocovariances; its diagonal is Greenhall's EDF), re-evaluated until the model
+    settles. The standard errors are the square roots of the diagonal of (Aᵀ Σ⁻¹ A)⁻¹, then by
+    the delta method ``std(c) = std(c²)/(2c)``.
+
+    The estimate is unconstrained (best linear unbiased): clipping the absent terms at zero,
+    as a non-negative fit does, biases the others (an absent ramp R kept ≥ 0 takes the top
+    of the curve from K: K came out 4-9 % low in a Monte Carlo). Only a term whose squared
+    coefficient falls more than :data:`NEGATIVE_Z` standard errors below zero (the data
+    exclude it, e.g. a curve the five-term model does not describe) is removed and the fit
+    repeated. A squared coefficient < 0 is reported as 0, and a coefficient that is 0 or less
+    than one standard error of its square gets the 1σ bound ``sqrt(c²₊ + std(c²)) − c₊`` as
+    its standard error.
+
+    Calibration (``tests/integration/test_fit_calibration.py``: white + flicker + random-walk
+    noise, 2²⁰ samples at 100 Hz, N = 2e-3, B = 3e-4, K = 4e-5; a 200-seed run of the same):
+    spread of (K̂ − K)/σ̂_K 0.999 (the former independent-points NNLS fit: 1.41-1.58, σ_K 1.4×
+    too small), of N 0.99, of B 0.99; mean bias of K +0.0 ± 1.2 %, N +0.00 ± 0.01 %,
+    B −1.7 ± 1.0 % (before: K −7.5 to −9 %, B +3 to +5 %, N −0.04 to −0.07 %). K² is unbiased;
+    where K is poorly resolved, K = sqrt(K²) is not: at a relative std of K of 30 % (2¹⁹
+    samples) K comes out 5.5 ± 2.5 % low (the square root's bias, −Var(K̂²)/(8K⁴)) and the
+    spread of its normalised error is 1.19 (the delta method's std(c²)/(2c) is then only a
+    first-order error).
+
+    The full covariance needs one gap-free OADEV (``n_terms = n_phase − 2m`` at every
+    point, as :func:`imunoise.stats.deviations.deviation` computes it). For ADEV, TOTDEV,
+    pooled segments or hand-made results the points are treated as independent with the χ²
+    spread ``sqrt(2/edf)·σ²_model(τ)`` (the standard errors are then too small: the points
+    are correlated).
     """
-    taus, dev, lo, hi, edf = _channel(res, channel)
-    avar = dev**2
+    taus, avar, lo, hi, edf, m, n_terms = _fit_points(res, channel)
     basis = _basis(taus)
+    start = _diagonal_fit(basis, avar, lo, hi, edf)
+    n_phase = _single_record(res, m, n_terms, taus)
+    if n_phase is not None:
+        model_cov = OavarCovariance(m, n_phase, 1.0 / res.rate_hz)
 
-    def solve(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        a = basis / s[:, None]
-        scale = np.linalg.norm(a, axis=0)
-        scale[scale == 0] = 1.0
-        x_scaled, _ = optimize.nnls(a / scale, avar / s)
-        return x_scaled / scale, a  # squared coefficients, weighted design
+        def covariance(c2: np.ndarray) -> np.ndarray:
+            # + (1e-9 σ²)²: far below any estimate's spread; keeps a zero model invertible
+            return np.asarray(model_cov(c2) + np.diag((1e-9 * avar) ** 2))
 
-    c2, a = solve(np.maximum((hi**2 - lo**2) / 2.0, 1e-300))
-    # Iteratively reweighted: the spread of an AVAR estimate is that of the TRUE variance,
-    # sqrt(2/edf)·σ²(τ) (χ² with edf degrees of freedom), not of the measured one — data-based
-    # weights give a point that happens to fall low a huge weight and bias the fit down (a
-    # single low long-τ point can zero K). Weights from the current model until it settles.
-    rel = np.sqrt(2.0 / edf)
-    floor = 1e-12 * float(np.max(avar))
-    for _ in range(_IRLS_ITERATIONS):
-        prev = c2
-        c2, a = solve(np.maximum(rel * np.maximum(basis @ c2, floor), 1e-300))
-        if np.allclose(c2, prev, rtol=1e-9, atol=0.0):
-            break
-    # covariance of the squared coefficients
-    ata = (a.T @ a)
-    active = c2 > 0
-    cov = np.full((5, 5), np.nan)
-    try:
-        idx = np.flatnonzero(active)
-        if idx.size:
-            sub = np.linalg.pinv(ata[np.ix_(idx, idx)])
-            cov[np.ix_(idx, idx)] = sub
-        full = np.linalg.pinv(ata)
-        for i in np.flatnonzero(~active):
-            cov[i, i] = full[i, i]
-    except np.linalg.LinAlgError:  # pragma: no cover - pinv does not raise in practice
-        pass
-    var_c2 = np.clip(np.diag(cov), 0.0, None)
-    coef = np.sqrt(np.clip(c2, 0.0, None))
-    std = np.where(coef > 0, np.sqrt(var_c2) / (2.0 * np.where(coef > 0, coef, 1.0)),
-                   np.sqrt(np.sqrt(var_c2)))
-    model_dev = np.sqrt(np.maximum(_basis(taus) @ c2, 1e-300))
-    q = _quality(model_dev, dev, lo, hi)
+    else:
+        rel = np.sqrt(2.0 / edf)
+        floor = 1e-12 * float(np.max(avar))
+
+        def covariance(c2: np.ndarray) -> np.ndarray:
+            return np.diag((rel * np.maximum(basis @ c2, floor)) ** 2)
+
+    c2, cov_c, full = _gls_fit(basis, avar, start, covariance)
+    var_c2 = np.where(np.isfinite(np.diag(cov_c)), np.diag(cov_c), np.diag(full))
+    var_c2 = np.clip(np.nan_to_num(var_c2, nan=0.0), 0.0, None)
+    pos = np.clip(c2, 0.0, None)
+    coef = np.sqrt(pos)
+    sd_c2 = np.sqrt(var_c2)
+    resolved = (pos > sd_c2) & (coef > 0)
+    std = np.where(resolved, sd_c2 / (2.0 * np.where(coef > 0, coef, 1.0)),
+                   np.sqrt(pos + sd_c2) - coef)
+    model_dev = np.sqrt(np.maximum(basis @ pos, 1e-300))
+    q = _quality(model_dev, np.sqrt(avar), lo, hi)
     Q, N, B, K, R = (float(v) for v in coef)
     sQ, sN, sB, sK, sR = (float(v) for v in std)
     return FiveTermFit(Q, N, B, K, R, sQ, sN, sB, sK, sR, q)

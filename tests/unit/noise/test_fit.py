@@ -43,7 +43,7 @@ def test_five_term_recovers_exact_coefficients() -> None:
     res = _exact_result(taus, adev, 1.5 * 1e6 / (taus * 100.0))
     ft = fit.fit_five_term(res)
     for name, value in truth.items():
-        assert getattr(ft, name) == pytest.approx(value, rel=1e-6), name
+        assert getattr(ft, name) == pytest.approx(value, rel=1e-9), name  # measured 6.6e-11
     assert ft.quality.fraction_inside_ci == 1.0
     assert ft.quality.max_log10_error < 1e-9
 
@@ -74,14 +74,17 @@ def test_readout_on_white_plus_random_walk_reads_both_lines() -> None:
     N, K = 1e-3, 1e-6
     res = _exact_result(taus, _five_term_adev(taus, 0.0, N, 0.0, K, 0.0), np.full(36, 50.0))
     ro = fit.readout(res)
-    # the -1/2 line through the point of slope closest to -1/2 (far from the corner): < 1 %
-    assert ro.N == pytest.approx(N, rel=1e-2)
-    assert ro.K == pytest.approx(K, rel=1e-2)
+    # the -1/2 line through the point of slope closest to -1/2 (far from the corner): the other
+    # term's share of the variance there; measured N 1.7e-11, K 1.5e-4
+    assert ro.N == pytest.approx(N, rel=1e-9)
+    assert ro.K == pytest.approx(K, rel=1e-3)
     assert ro.B is not None and ro.tau_B is not None
 
 
 def test_simulated_white_plus_random_walk_within_reported_uncertainty() -> None:
-    """N and K of simulated noise: the error is within 4 reported standard errors."""
+    """N and K of simulated noise: the error is within 4 reported standard errors (calibrated
+    by Monte Carlo in tests/integration/test_fit_calibration.py), and those show the precision
+    2²¹ samples give."""
     rate, n = 100.0, 2**21
     N, K = 2e-3, 4e-5  # U/sqrt(Hz), U/sqrt(s)
     failures = 0
@@ -91,9 +94,11 @@ def test_simulated_white_plus_random_walk_within_reported_uncertainty() -> None:
         walk = np.cumsum(K / math.sqrt(rate) * rng.normal(size=n))
         res = allan.deviation(white + walk, rate, "oadev")
         ft = fit.fit_five_term(res)
-        assert abs(ft.N - N) < 4 * ft.N_std + 1e-3 * N
+        # measured |z|: N 1.39, 0.21, 0.76; K 0.14, 0.82, 0.01
+        assert abs(ft.N - N) < 4 * ft.N_std
         failures += int(abs(ft.K - K) > 4 * ft.K_std)
-        assert ft.K == pytest.approx(K, rel=0.5)
+        # measured σ_N/N 8.6e-4, σ_K/K 0.092
+        assert ft.N_std < 3e-3 * N and ft.K_std < 0.3 * K
     assert failures == 0
 
 
@@ -104,11 +109,15 @@ def test_filter_model_reproduces_gm_curve() -> None:
     # tight intervals everywhere (EDF 200): every term is significant
     res = _exact_result(taus, np.sqrt(avar), np.full(taus.size, 200.0))
     fm = fit.fit_filter_model(res)
-    assert fm.quality.fraction_inside_ci >= 0.95
-    assert fm.quality.max_log10_error < 0.02
-    assert fm.white == pytest.approx(N, rel=0.02)
-    assert fm.random_walk == pytest.approx(K, rel=0.05)
-    assert any(abs(math.log(t / tc)) < math.log(1.3) for _, t in fm.gauss_markov)
+    # an exact curve: the least squares (xtol 1e-8) converge onto it; measured errors
+    # 2.8e-14 (log10 ADEV), N 2.7e-15, K 5.6e-16, GM σ 3e-15 and τ_c 4e-15
+    assert fm.quality.fraction_inside_ci == 1.0
+    assert fm.quality.max_log10_error < 1e-7
+    assert fm.white == pytest.approx(N, rel=1e-7)
+    assert fm.random_walk == pytest.approx(K, rel=1e-7)
+    assert len(fm.gauss_markov) == 1
+    assert fm.gauss_markov[0][0] == pytest.approx(sig, rel=1e-7)
+    assert fm.gauss_markov[0][1] == pytest.approx(tc, rel=1e-7)
 
 
 def test_gm_avar_limits() -> None:
@@ -133,7 +142,8 @@ def test_analyze_example_document_schema() -> None:
     assert set(noise["readout"]) >= {"N", "B", "K"}
     assert set(noise["model"]) >= {"white", "gauss_markov", "random_walk", "quantization"}
     # the example's generator: ARW 0.3 deg/sqrt(h) -> N = 0.3 * (pi/180) / 60 rad/s/sqrt(Hz)
-    assert noise["N"] == pytest.approx(0.3 * math.pi / 180 / 60, rel=0.05)
+    # within 4 of the fit's standard errors (measured z −1.77; σ_N/N = 0.65 %, 400 s of data)
+    assert abs(noise["N"] - 0.3 * math.pi / 180 / 60) < 4 * noise["N_std"]
     yaml = analysis.kalibr_yaml(an)
     assert "gyroscope_noise_density" in yaml and "update_rate: 100" in yaml
 

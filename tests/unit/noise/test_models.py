@@ -63,12 +63,13 @@ class TestGaussMarkovConstants:
     def test_limits(self) -> None:
         gm = GaussMarkov(2.0, 10.0)
         # τ ≪ T: random walk with K² = q; τ ≫ T: white with N² = q T².
-        assert gauss_markov_avar(2.0, 10.0, [1e-4])[0] == pytest.approx(gm.q * 1e-4 / 3, 1e-4)
-        assert gauss_markov_avar(2.0, 10.0, [1e6])[0] == pytest.approx(gm.q * 100 / 1e6, 1e-4)
+        # next-order terms −0.75 τ/T = −7.5e-6 and −1.5 T/τ = −1.5e-5 (measured exactly those)
+        assert gauss_markov_avar(2.0, 10.0, [1e-4])[0] == pytest.approx(gm.q * 1e-4 / 3, 1e-5)
+        assert gauss_markov_avar(2.0, 10.0, [1e6])[0] == pytest.approx(gm.q * 100 / 1e6, 2e-5)
         # the small-u series and the direct formula agree at the switch point
         u = np.array([0.0099999, 0.0100001])
         g = gauss_markov_avar(1.0, 1.0, u) / u
-        assert g[0] == pytest.approx(g[1], rel=1e-5)
+        assert g[0] == pytest.approx(g[1], rel=1e-6)  # measured 1.5e-7
 
     def test_q(self) -> None:
         assert GaussMarkov(3.0, 2.0).q == pytest.approx(9.0)
@@ -117,8 +118,9 @@ class TestAvarPsdIdentity:
         B, tau, f0 = 1e-5, 10.0, 1e3
         ax = AxisNoise("gyro", bias_instability=B)
         num = avar_from_psd(lambda f: ax.psd(f, flicker_cutoff=f0), tau, math.pi * f0 * tau)
-        assert num == pytest.approx(2 * math.log(2) / math.pi * B**2, rel=2e-4)
-        assert math.sqrt(num) == pytest.approx(0.6643 * B, rel=2e-4)
+        # the cut-off changes it by O(1/(π f0 τ)²) ≈ 1e-9: measured 2.7e-10
+        assert num == pytest.approx(2 * math.log(2) / math.pi * B**2, rel=1e-8)
+        assert math.sqrt(num) == pytest.approx(0.6643 * B, rel=8e-5)  # 4 digits; measured 3.4e-5
         assert ax.adev([tau])[0] == pytest.approx(FLICKER_FLOOR * B, rel=1e-12)
         assert ax.avar([tau], flicker_cutoff=f0)[0] == pytest.approx(num, rel=1e-6)
 
@@ -127,7 +129,7 @@ class TestAvarPsdIdentity:
                        gauss_markov=(GaussMarkov(2e-5, 30.0), GaussMarkov(1e-5, 3.0)))
         for tau in (0.1, 10.0, 300.0):
             num = avar_from_psd(lambda f: ax.psd(f), tau, 20000 * math.pi, white_tail=1e-8)
-            assert num == pytest.approx(ax.avar([tau])[0], rel=1e-5)
+            assert num == pytest.approx(ax.avar([tau])[0], rel=1e-7)  # measured 8e-9
 
     def test_ramp_time_domain(self) -> None:
         # The ramp PSD is formal (the integral diverges at f → 0); check R²τ²/2 directly: a
@@ -147,7 +149,8 @@ class TestAvarPsdIdentity:
         ax = AxisNoise("accel", white=N)
         f = np.linspace(1e-3, fs / 2, 1001)
         var = 2 * np.trapezoid(ax.psd(f), f)
-        assert math.sqrt(var) == pytest.approx(N * math.sqrt(fs), rel=1e-4)
+        # the band [0, 1 mHz] left out: −1e-5 (measured −1.0e-5)
+        assert math.sqrt(var) == pytest.approx(N * math.sqrt(fs), rel=2e-5)
         assert math.sqrt(var) == pytest.approx(0.0196, abs=1e-4)
 
 
@@ -179,12 +182,12 @@ class TestBiasInstabilityGM:
         (gm,) = bias_instability_gm(B, tf)
         assert gm.tau_c == pytest.approx(tf / GM_PEAK_TAU)
         assert gm.sigma == pytest.approx(FLICKER_FLOOR * B / (math.sqrt(2) * GM_PEAK_ADEV))
-        assert gm.sigma == pytest.approx(1.0760 * B, rel=1e-4)
+        assert gm.sigma == pytest.approx(1.0760 * B, rel=5e-5)  # 5 digits; measured 2.3e-6
         taus = np.geomspace(1.0, 1e5, 20001)
         adev = np.sqrt(gauss_markov_avar(gm.sigma, gm.tau_c, taus))
         k = int(np.argmax(adev))
-        assert taus[k] == pytest.approx(tf, rel=1e-3)
-        assert adev[k] == pytest.approx(0.6643 * B, rel=1e-4)
+        assert taus[k] == pytest.approx(tf, rel=3e-4)  # half grid step 2.9e-4; measured 1.4e-4
+        assert adev[k] == pytest.approx(0.6643 * B, rel=8e-5)  # 4 digits; measured 2.6e-5
         assert np.all(adev <= FLICKER_FLOOR * B * (1 + 1e-12))
 
     def test_default_tau_floor(self) -> None:

@@ -208,13 +208,11 @@ def _round_trip_model() -> models.NoiseModel:
 @pytest.mark.slow
 def test_round_trip_simulate_analyze_recovers_n_b_k(tmp_path: Path) -> None:
     # Issue 5 acceptance: 6 h at 100 Hz; `imunoise analyze rec.csv` with no options recovers the
-    # datasheet model's N within 5 % and B within 15 % on every one of the six channels
-    # (independent draws), and K within 30 % in the median over the six channels.
-    # Why K only in the median: benchmarks/simulate_bench.py runs this round trip over 8 seeds
-    # (48 channel draws): N errors ≤ 0.21 %, B ≤ 8 %, K within 30 % for 94 % of the draws
-    # (median 13 %; the rest are draws whose long-τ Allan points fall far from the model, or
-    # where the ramp term takes over the rate random walk). With p = 0.06 per channel, the
-    # median of six exceeds 30 % only if ≥ 3 channels do: P ≈ 20·p³ ≈ 0.4 %.
+    # model's N, B and K on every one of the six channels (independent draws) within 4 of the
+    # fit's standard errors. Those are calibrated by Monte Carlo
+    # (tests/integration/test_fit_calibration.py: spread of the normalised errors ≈ 1), so
+    # 18 checks at 4σ fail by chance with P ≈ 18 · 6e-5 ≈ 1e-3. The standard errors themselves
+    # must show the precision a 6 h record gives (bounds ≈ 3× the measured ones).
     model = _round_trip_model()
     out = tmp_path / "rec.csv"
     st = static.StaticStream(model, 6 * 3600.0, 100.0, 1)
@@ -223,16 +221,22 @@ def test_round_trip_simulate_analyze_recovers_n_b_k(tmp_path: Path) -> None:
     assert cli.main(["analyze", str(out), "--json", str(doc_path)]) == 0
     doc = json.loads(doc_path.read_text())
     assert doc["rate_hz"] == pytest.approx(100.0) and doc["n_samples"] == 6 * 3600 * 100
-    errors = {}
+    z, rel_std = {}, {}
     for name, ch in doc["channels"].items():
         assert ch["kind"] == ("gyro" if name.startswith("gyro") else "accel")
         truth = model.gyro[0] if ch["kind"] == "gyro" else model.accel[0]
         nz = ch["noise"]
-        errors[name] = (nz["N"] / truth.white - 1, nz["B"] / truth.bias_instability - 1,
-                        nz["K"] / truth.random_walk - 1)
-    assert len(errors) == 6
-    print(json.dumps(errors, indent=1))
-    for name, (en, eb, _) in errors.items():
-        assert abs(en) < 0.05, (name, "N", en)
-        assert abs(eb) < 0.15, (name, "B", eb)
-    assert float(np.median([abs(e[2]) for e in errors.values()])) < 0.30, errors
+        for term, value in (("N", truth.white), ("B", truth.bias_instability),
+                            ("K", truth.random_walk)):
+            z[name, term] = (nz[term] - value) / nz[f"{term}_std"]
+            rel_std[name, term] = nz[f"{term}_std"] / value
+    assert len(z) == 18
+    print(json.dumps({f"{k[0]} {k[1]}": (round(v, 2), rel_std[k]) for k, v in z.items()},
+                     indent=1))
+    # measured max |z|: N 1.81, B 1.83, K 0.94
+    for key, value in z.items():
+        assert abs(value) < 4.0, (key, value)
+    # measured σ/value: N 0.085-0.086 %, B 3.0-4.3 %, K 15.7-16.4 %
+    caps = {"N": 2.5e-3, "B": 0.12, "K": 0.5}
+    for (name, term), value in rel_std.items():
+        assert value < caps[term], (name, term, value)

@@ -124,7 +124,7 @@ def test_stim300_values_against_reference() -> None:
                                ("stim300-80g", 0.03, 0.15)):
         sheet = datasheet.load(name).accel
         assert sheet.get("bias_instability")[0].value_si == pytest.approx(minimum * MILLI_G)
-        assert sheet.get("vrw")[0].value_si == pytest.approx(vrw / 60)
+        assert sheet.get("vrw")[0].value_si == pytest.approx(vrw / 60, rel=1e-12)
 
 
 @pytest.mark.parametrize(("cls", "arw", "bias", "abias", "vrw", "rep"), [
@@ -138,8 +138,8 @@ def test_hg4930_variants(cls: str, arw: float, bias: float, abias: float, vrw: f
     first = ds.gyro.get("bias_instability")[0]
     assert first.printed == f"{bias:g}" and first.parse_as == f"{bias:g} °/hr"
     assert first.value_si == pytest.approx(bias * DEG / 3600, rel=1e-12)
-    assert ds.gyro.get("turn_on_bias")[0].value_si == pytest.approx(rep * DEG / 3600)
-    assert ds.accel.get("bias_instability")[0].value_si == pytest.approx(abias * MILLI_G)
+    assert ds.gyro.get("turn_on_bias")[0].value_si == pytest.approx(rep * DEG / 3600, rel=1e-12)
+    assert ds.accel.get("bias_instability")[0].value_si == pytest.approx(abias * MILLI_G, rel=1e-12)
     assert ds.accel.get("vrw")[0].value_si == pytest.approx(vrw / 60, rel=1e-12)
     assert ds.gyro.get("range")[0].printed == "±400 °/sec"  # inherited from the family
 
@@ -191,16 +191,16 @@ def test_noise_model_from_noise_density_sigma_levels_and_axes() -> None:
     mpu = datasheet.to_noise_model(datasheet.load("mpu-6050"))
     assert mpu.gyro[0].white == pytest.approx(0.005 * DEG, rel=1e-12)
     assert "N noise_density" in mpu.source
-    assert mpu.gyro[0].turn_on_bias == pytest.approx(20 * DEG)
-    assert mpu.accel[0].turn_on_bias == pytest.approx(50 * MILLI_G)
-    assert mpu.accel[2].turn_on_bias == pytest.approx(80 * MILLI_G)
+    assert mpu.gyro[0].turn_on_bias == pytest.approx(20 * DEG, rel=1e-12)
+    assert mpu.accel[0].turn_on_bias == pytest.approx(50 * MILLI_G, rel=1e-12)
+    assert mpu.accel[2].turn_on_bias == pytest.approx(80 * MILLI_G, rel=1e-12)
     sch = datasheet.to_noise_model(datasheet.load("sch16t-k01"))
     assert sch.gyro[0].bias_instability == pytest.approx(0.5 * DEG / 3600)  # psd-coefficient
-    assert sch.gyro[0].turn_on_bias == pytest.approx(0.6 * DEG / 3)  # ±3σ bound
-    assert sch.gyro[2].scale_factor == pytest.approx(0.002 / 3)
+    assert sch.gyro[0].turn_on_bias == pytest.approx(0.6 * DEG / 3, rel=1e-12)  # ±3σ bound
+    assert sch.gyro[2].scale_factor == pytest.approx(0.002 / 3, rel=1e-12)
     icm = datasheet.to_noise_model(datasheet.load("icm-42688-p"))
     assert icm.accel[0].white == pytest.approx(65 * MICRO_G)  # Table 2 (typ), not first page
-    assert icm.accel[2].white == pytest.approx(70 * MICRO_G)
+    assert icm.accel[2].white == pytest.approx(70 * MICRO_G, rel=1e-12)
     assert not icm.is_isotropic
 
 
@@ -241,14 +241,14 @@ def test_load_user_path(tmp_path: Path) -> None:
     for arg in (path, str(path)):
         ds = datasheet.load(arg)
         assert ds.name == "x-1" and ds.file == str(path)
-        assert ds.gyro.get("arw")[0].value_si == pytest.approx(0.2 * DEG_PER_SQRT_H)
+        assert ds.gyro.get("arw")[0].value_si == pytest.approx(0.2 * DEG_PER_SQRT_H, rel=1e-12)
     text = _minimal() + '\n[[variant]]\nname = "X-1a"\n[[variant]]\nname = "X-1b"\n' \
         '[variant.gyro.arw]\nvalue = "0.3 °/√h"\nlabel = "ARW"\ncolumn = "typ"\n'
     path.write_text(text, encoding="utf-8")
     with pytest.raises(DatasheetError, match="x-1a, x-1b"):
         datasheet.load(path)
     b = datasheet.load(path, variant="X-1b")
-    assert b.gyro.get("arw")[0].value_si == pytest.approx(0.3 * DEG_PER_SQRT_H)
+    assert b.gyro.get("arw")[0].value_si == pytest.approx(0.3 * DEG_PER_SQRT_H, rel=1e-12)
     assert datasheet.load(path, variant="x-1a").gyro.get("arw")[0].printed == "0.2 °/√h"
     # a variant can also withdraw a family figure: it becomes missing (or unread) for it alone
     path.write_text(_minimal() + '\n[[variant]]\nname = "X-1c"\n[variant.gyro]\n'

@@ -38,8 +38,8 @@ def test_spec_values_in_si() -> None:
     assert a.white == pytest.approx(0.012 / 60.0, rel=1e-12)  # eqs. 136-138
     assert a.bias_instability == pytest.approx(3.6 * MICRO_G, rel=1e-12)
     assert a.turn_on_bias == pytest.approx(4 * MILLI_G, rel=1e-12)
-    assert a.gauss_markov[0].sigma == pytest.approx(10 * MICRO_G)
-    assert a.gauss_markov[0].tau_c == pytest.approx(300.0)
+    assert a.gauss_markov[0].sigma == pytest.approx(10 * MICRO_G, rel=1e-12)
+    assert a.gauss_markov[0].tau_c == pytest.approx(300.0, rel=1e-12)
 
 
 @pytest.mark.parametrize(("patch", "words"), [
@@ -61,10 +61,10 @@ def test_q_document_discrete_values_and_matrices() -> None:
     doc = exports.q_document(esm)
     gy = doc["sensors"]["gyro"]
     n = 0.15 * DEG / 60.0
-    assert gy["N"] == pytest.approx(n)
+    assert gy["N"] == pytest.approx(n, rel=1e-12)
     assert gy["sigma_d"] == pytest.approx(n / math.sqrt(dt))  # seed digest §1.3: σ² = N²/Δt
-    assert gy["sigma_bd"] == pytest.approx(gy["K"] * math.sqrt(dt))
-    assert gy["turn_on_bias"] == pytest.approx(0.2 * DEG)
+    assert gy["sigma_bd"] == pytest.approx(gy["K"] * math.sqrt(dt), rel=1e-12)
+    assert gy["turn_on_bias"] == pytest.approx(0.2 * DEG, rel=1e-12)
     assert doc["sensors"]["accel"]["gauss_markov"][0]["phi"] == pytest.approx(
         math.exp(-dt / 300.0))
     qd = np.array(doc["Qd"])
@@ -85,10 +85,10 @@ def test_formats(tmp_path: Path) -> None:
     assert back["sensors"]["accel"]["scale_factor"] is None
     kal = yaml.safe_load(exports.q_kalibr(esm))
     assert kal["gyroscope_noise_density"] == pytest.approx(0.15 * DEG / 60.0, rel=1e-6)
-    assert kal["update_rate"] == pytest.approx(100.0)
+    assert kal["update_rate"] == pytest.approx(100.0, rel=1e-12)
     kf = yaml.safe_load(exports.kfgins(esm))["imunoise"]
-    assert kf["arw"] == pytest.approx(0.15) and kf["vrw"] == pytest.approx(0.012)
-    assert kf["gsstd"] == pytest.approx(300.0)  # ppm
+    assert kf["arw"] == pytest.approx(0.15, rel=1e-12) and kf["vrw"] == pytest.approx(0.012)
+    assert kf["gsstd"] == pytest.approx(300.0, rel=1e-12)  # ppm
     assert "asstd" not in kf  # no accel scale-factor figure: not invented
     csv = exports.q_csv(esm)
     assert "# Qd 27x27" in csv or f"# Qd {len(esm.states)}x{len(esm.states)}" in csv
@@ -106,7 +106,7 @@ def test_from_analysis_and_q_cli(tmp_path: Path, capsys: pytest.CaptureFixture[s
     path.write_text(json.dumps(an.to_dict()))
     model = sources.from_analysis(json.loads(path.read_text()))
     for j, name in enumerate(("gyro_x", "gyro_y", "gyro_z")):
-        assert model.gyro[j].white == pytest.approx(an.channels[j].model.white)
+        assert model.gyro[j].white == pytest.approx(an.channels[j].model.white, rel=1e-12)
         assert an.channels[j].name == name
     assert main(["q", "--analysis", str(path), "--dt", "0.01", "--format", "json"]) == 0
     doc = json.loads(capsys.readouterr().out)

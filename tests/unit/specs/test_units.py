@@ -113,6 +113,13 @@ TABLE = [
     ("0.5 %", "scale_factor", 5e-3),
     ("0.5 percent", "scale_factor", 5e-3),
     ("0.001", "scale_factor", 1e-3),
+    ("50 ppb", "scale_factor", 5e-8),
+    ("3 permille", "scale_factor", 3e-3),
+    ("3 ‰", "scale_factor", 3e-3),
+    ("2 pct", "scale_factor", 2e-2),
+    ("2 rad/h", "gyro_bias_instability", 2 / 3600),
+    ("0.002 Gal", "accel_bias_instability", 2e-5),
+    ("0.5 mdph", "gyro_bias_instability", 0.5e-3 * DEG / HOUR),
     ("1000 s", "correlation_time", 1000.0),
     ("10 min", "correlation_time", 10 * MINUTE),
     ("1.5 hr", "correlation_time", 1.5 * HOUR),
@@ -157,6 +164,155 @@ def test_registry_definitions() -> None:
     # the angle is a dimension of its own: °/h and 1/h differ
     assert ureg.Quantity(1, "degree / hour").dimensionality != ureg.Quantity(1, "1 / hour") \
         .dimensionality
+
+
+# ------------------------------------------------------- every unit of the tables, by hand
+# Literal numbers only (not imunoise.constants, which the tables are built from): a factor of
+# the tables multiplied by 10 fails one of the tests below. The key sets are derived from the
+# tables, so a unit added without a hand value fails too.
+
+_PI = 3.141592653589793
+_D = _PI / 180.0  # rad per degree
+_G0 = 9.80665  # m/s² per g (standard gravity, exact by definition)
+_FT = 0.3048  # m per international foot (exact)
+
+#: pint unit name → (SI factor, (angle, length, time) exponents), computed by hand.
+HAND_UNITS: dict[str, tuple[float, tuple[float, float, float]]] = {
+    "degree": (_PI / 180.0, (1, 0, 0)),
+    "radian": (1.0, (1, 0, 0)),
+    "arcsecond": (_PI / 180.0 / 3600.0, (1, 0, 0)),
+    "arcminute": (_PI / 180.0 / 60.0, (1, 0, 0)),
+    "revolution": (2.0 * _PI, (1, 0, 0)),
+    "second": (1.0, (0, 0, 1)),
+    "minute": (60.0, (0, 0, 1)),
+    "hour": (3600.0, (0, 0, 1)),
+    "day": (86400.0, (0, 0, 1)),
+    "hertz": (1.0, (0, 0, -1)),
+    "meter": (1.0, (0, 1, 0)),
+    "foot": (0.3048, (0, 1, 0)),
+    "fps": (0.3048, (0, 1, -1)),
+    "standard_gravity": (9.80665, (0, 1, -2)),
+    "gal": (0.01, (0, 1, -2)),  # 1 Gal = 1 cm/s²
+    "dps": (_PI / 180.0, (1, 0, -1)),
+    "dph": (_PI / 180.0 / 3600.0, (1, 0, -1)),
+    "rpm": (2.0 * _PI / 60.0, (1, 0, -1)),
+    "ppm": (1e-6, (0, 0, 0)),
+    "ppb": (1e-9, (0, 0, 0)),
+    "percent": (1e-2, (0, 0, 0)),
+    "permille": (1e-3, (0, 0, 0)),
+}
+#: Metric prefix symbol → factor.
+HAND_PREFIXES = {"n": 1e-9, "u": 1e-6, "m": 1e-3, "c": 1e-2, "k": 1e3, "M": 1e6}
+
+
+def _defined_names() -> tuple[set[str], set[str]]:
+    """Unit names and prefix symbols defined in the registry's definition lines."""
+    from imunoise.specs import unit_tables
+
+    names, prefixes = set(), set()
+    for line in unit_tables._DEFINITIONS:
+        fields = [f.strip() for f in line.split("=")]
+        if fields[0].endswith("-"):  # "milli- = 1e-3 = m-"
+            prefixes.add(fields[-1].rstrip("-"))
+        else:  # "second = [time] = s = sec", "ppb = 1e-9"
+            names.add(fields[0])
+    return names, prefixes
+
+
+def _si_factor(pint_expr: str) -> tuple[float, tuple[float, float, float]]:
+    q = units.UREG.Quantity(units.UREG.parse_expression(pint_expr))
+    dims = q.dimensionality
+    return (float(q.to_base_units().magnitude),
+            tuple(float(dims.get(f"[{d}]", 0.0)) for d in ("angle", "length", "time")))
+
+
+def test_every_unit_has_a_hand_value() -> None:
+    from imunoise.specs import unit_tables
+
+    defined, prefixes = _defined_names()
+    assert set(HAND_UNITS) == defined == {row[0] for row in unit_tables._BASE_TABLE}
+    assert set(HAND_PREFIXES) == prefixes == set(unit_tables._PREFIX_NAMES)
+    assert set(units.UNIT_SPELLINGS) == set(HAND_UNITS)
+
+
+@pytest.mark.parametrize("name", sorted(HAND_UNITS))
+def test_unit_definition_against_hand_value(name: str) -> None:
+    factor, dims = HAND_UNITS[name]
+    got, got_dims = _si_factor(name)
+    assert got == pytest.approx(factor, rel=1e-14, abs=0.0)  # measured 0 (a few ulps allowed)
+    assert got_dims == dims
+
+
+@pytest.mark.parametrize("name", sorted(HAND_UNITS))
+def test_every_spelling_and_prefixed_form_against_hand_value(name: str) -> None:
+    """Each accepted spelling ("dph", "mdph", "µg", "‰", "pct" ...) as the parser resolves it."""
+    from imunoise.specs import unit_tables
+
+    row = next(r for r in unit_tables._BASE_TABLE if r[0] == name)
+    plain, prefixes = row[2].split(), row[1]
+    factor, dims = HAND_UNITS[name]
+    for spelling in units.UNIT_SPELLINGS[name]:
+        if spelling in plain:
+            want = factor
+        else:  # a metric prefix ("µ" written for micro) on a plain spelling of this row
+            p = "u" if spelling[0] == "µ" else spelling[0]
+            assert p in prefixes and spelling[1:] in plain, spelling
+            want = HAND_PREFIXES[p] * factor
+        expr = units._resolve(spelling.replace("µ", "u"))
+        assert expr is not None, spelling
+        got, got_dims = _si_factor(expr)
+        # measured 0 (a few ulps allowed)
+        assert got == pytest.approx(want, rel=1e-14, abs=0.0), spelling
+        assert got_dims == dims, spelling
+
+
+#: Every spelling and display unit of every kind → its SI value, by hand ("" = plain number).
+HAND_SPELLINGS: dict[str, float] = {
+    "": 1.0,
+    # angle random walk, rad/s/√Hz = rad/√s; √h = 60 √s
+    "°/√h": _D / 60.0, "°/√hr": _D / 60.0, "deg/sqrt(h)": _D / 60.0, "deg/rt-hr": _D / 60.0,
+    "deg/hr^0.5": _D / 60.0, "°/s/√Hz": _D, "°/h/√Hz": _D / 3600.0, "mdps/√Hz": 1e-3 * _D,
+    "rad/s/√Hz": 1.0, "rad/√s": 1.0,
+    # velocity random walk, m/s²/√Hz
+    "m/s/√h": 1.0 / 60.0, "m/s/√hr": 1.0 / 60.0, "m/s²/√Hz": 1.0, "m/s^2/sqrt(Hz)": 1.0,
+    "µg/√Hz": 1e-6 * _G0, "ug/sqrt(Hz)": 1e-6 * _G0, "mg/√Hz": 1e-3 * _G0,
+    "ft/s/√h": _FT / 60.0,
+    # angular rates, rad/s
+    "°/h": _D / 3600.0, "°/hr": _D / 3600.0, "deg/hr": _D / 3600.0, "dph": _D / 3600.0,
+    "°/s": _D, "dps": _D, "mdps": 1e-3 * _D, "rad/s": 1.0, "rpm": 2.0 * _PI / 60.0,
+    # accelerations, m/s²
+    "g": _G0, "G": _G0, "mg": 1e-3 * _G0, "µg": 1e-6 * _G0, "ug": 1e-6 * _G0,
+    "m/s²": 1.0, "mGal": 1e-5, "mg·s/h": 1e-3 * _G0 / 3600.0,
+    # rate random walk, rad/s²/√Hz = rad/s/√s
+    "°/h/√h": _D / 3600.0 / 60.0, "°/h/√hr": _D / 3600.0 / 60.0, "°/s/√s": _D,
+    "rad/s²/√Hz": 1.0, "°/s²/√Hz": _D, "°/h²/√Hz": _D / 3600.0**2,
+    # acceleration random walk, m/s³/√Hz
+    "µg/√h": 1e-6 * _G0 / 60.0, "µg/√s": 1e-6 * _G0, "m/s²/√h": 1.0 / 60.0, "m/s³/√Hz": 1.0,
+    "m/s/h/√h": 1.0 / 3600.0 / 60.0,
+    # angles (rad), velocities (m/s), ramps
+    "°": _D, "deg": _D, "arcsec": _D / 3600.0, "µrad": 1e-6, "rad": 1.0,
+    "m/s": 1.0, "mm/s": 1e-3, "m/sec": 1.0,
+    "°/h²": _D / 3600.0**2, "°/h/h": _D / 3600.0**2, "°/s²": _D, "rad/s²": 1.0,
+    "µg/h": 1e-6 * _G0 / 3600.0, "µg/s": 1e-6 * _G0, "m/s³": 1.0, "mg/h": 1e-3 * _G0 / 3600.0,
+    # dimensionless, time, frequency
+    "ppm": 1e-6, "ppb": 1e-9, "%": 1e-2,
+    "s": 1.0, "sec": 1.0, "min": 60.0, "h": 3600.0, "hr": 3600.0,
+    "Hz": 1.0, "kHz": 1e3,
+}
+
+
+def test_every_kind_spelling_has_a_hand_value() -> None:
+    listed = {sp for info in KINDS.values() for sp in (*info.spellings, *info.display_units)}
+    assert set(HAND_SPELLINGS) == listed
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_every_kind_spelling_against_hand_value(kind: str) -> None:
+    info = KINDS[kind]
+    for sp in dict.fromkeys((*info.spellings, *info.display_units)):
+        got = to_si(f"1 {sp}".rstrip(), kind)
+        # measured 0 (a few ulps allowed)
+        assert got == pytest.approx(HAND_SPELLINGS[sp], rel=1e-14, abs=0.0), (kind, sp)
 
 
 # ------------------------------------------------------------------- what parse() records

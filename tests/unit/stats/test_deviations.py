@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from imunoise.errors import ImunoiseError, InputError, InsufficientDataError
 from imunoise.stats import deviations as allan
-
+from imunoise.stats import kernels as K
 from tests.conftest import read_column, read_stable32, reference_dir
 
 STAT_NAMES = {"ADEV": "adev", "OADEV": "oadev", "MDEV": "mdev", "TOTDEV": "totdev",
@@ -129,6 +129,38 @@ def test_cross_check_allantools(stat: str, n: int, seed: int) -> None:
     assert common.size >= min(5, ours.taus.size - 1)
     np.testing.assert_allclose(ours.deviation[i_ours, 0], np.asarray(d_ref)[i_ref], rtol=1e-9)
     np.testing.assert_array_equal(ours.n_terms[i_ours], np.asarray(n_ref)[i_ref].astype(int))
+
+
+def test_long_record_across_the_mvar_resync_matches_allantools() -> None:
+    """200 000 samples: the fused kernel re-synchronises its running MVAR inner sum every
+    max(_RESYNC_MVAR, 16m) steps. At m ≤ 10 526 the pass crosses at least one re-sync (m ≤ 4096
+    two, at steps 65 536 and 131 072; m = 10 526 one, 6 steps before the end); above, up to
+    m = N/3, none. Every statistic of the fused pass against allantools at 1e-9 relative."""
+    fn = {stat: _allantools_fn(stat) for stat in allan.STATS}
+    n = 200_000
+    rng = np.random.default_rng(11)
+    y = 3.0 + rng.normal(size=n) + 0.05 * np.cumsum(rng.normal(size=n))
+    ms = np.array([1, 2, 3, 7, 64, 1000, 4095, 4096, 4097, 8191, 8192, 10000, 10526, 10527,
+                   16000, 21844, 21845, 21846, 30000, 50000, 66000, 66666])
+    period = np.maximum(K._RESYNC_MVAR, 16 * ms)
+    crossing = (n + 1) - 3 * ms > period  # the MVAR pass runs over n_phase - 3m steps
+    assert np.count_nonzero(crossing) >= 10 and np.count_nonzero(~crossing) >= 8
+    for stat in allan.STATS:
+        ours = allan.deviation(y, 1.0, stat, taus=ms.astype(float))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            t_ref, d_ref, _, n_ref = fn[stat](y, rate=1.0, data_type="freq", taus=ours.taus)
+        common, i_ours, i_ref = np.intersect1d(ours.m, np.round(t_ref).astype(int),
+                                               return_indices=True)
+        # allantools drops the m with a single non-overlapping term (adev, hdev); ours keeps it
+        assert np.all(ours.n_terms[~np.isin(ours.m, common)] == 1), stat
+        assert common.size >= ours.m.size - 2, stat
+        if stat in ("mdev", "tdev"):
+            assert common.tolist() == ms.tolist()  # every m compared, up to N/3
+        # measured max relative difference 4.6e-12 (mdev/tdev), 2.5e-13 (others)
+        np.testing.assert_allclose(ours.deviation[i_ours, 0], np.asarray(d_ref)[i_ref],
+                                   rtol=1e-9, err_msg=stat)
+        np.testing.assert_array_equal(ours.n_terms[i_ours], np.asarray(n_ref)[i_ref].astype(int))
 
 
 # ------------------------------------------------------------------------------ properties

@@ -134,7 +134,11 @@ def test_b1_means_match_theory() -> None:
             x = powerlaw_phase(alpha, n_avg * m + 1, np.random.default_rng(seed))
             y = np.diff(x[::m])
             vals.append(np.var(y, ddof=1) / (0.5 * np.mean(np.diff(y) ** 2)))
-        assert np.mean(vals) == pytest.approx(_b1_theory(n_avg, mu), rel=0.08)
+        # within 4 standard errors of the mean of the 300 draws (se 0.8 % white PM ... 4.2 %
+        # RW FM); measured errors +2.5, +2.6, +0.4, −1.0 se
+        theory = _b1_theory(n_avg, mu)
+        se = float(np.std(vals, ddof=1)) / np.sqrt(len(vals)) / theory
+        assert abs(float(np.mean(vals)) / theory - 1.0) < 4.0 * se, (alpha, se)
 
 
 @pytest.mark.parametrize("m", [2, 4, 16, 64])
@@ -146,7 +150,7 @@ def test_rn_theory(m: int) -> None:
     assert white * m == pytest.approx(1.0, rel=0.05)
     assert flick == pytest.approx(flicker_pm_ratio(m), rel=0.06)
     assert flicker_pm_ratio(m) > 1.0 / m
-    assert flicker_pm_ratio(257) == pytest.approx(flicker_pm_ratio(256), rel=0.01)
+    assert flicker_pm_ratio(257) == pytest.approx(flicker_pm_ratio(256), rel=1e-3)  # 5.5e-4
 
 
 @pytest.mark.parametrize(("alpha", "minimum"), [(2, 16), (1, 12), (0, 12), (-1, 11), (-2, 8)])
