@@ -106,6 +106,10 @@ def _fit_warnings(res: allan.AllanResult, j: int, ft: fit.FiveTermFit) -> list[s
         out.append(f"the five-term model lies inside the measured intervals at only "
                    f"{100 * ft.quality.fraction_inside_ci:.0f} % of the taus")
     duration = res.taus[-1] * 2.0
+    if ft.weighting != "gls":
+        out.append(f"the five-term fit of {res.stat.upper()} treats the averaging times as "
+                   f"independent (the AVAR covariance needs one gap-free OADEV): its standard "
+                   f"errors are too small, by ~1.4x for K")
     if ft.K > 0 and ft.K_std > ft.K:
         out.append("rate/acceleration random walk K is not resolved (std > value): record "
                    f"longer than {duration:.0f} s")

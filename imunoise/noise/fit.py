@@ -97,6 +97,10 @@ class FiveTermFit:
     K_std: float
     R_std: float
     quality: FitQuality
+    #: ``"gls"`` — weighted with the model's full AVAR covariance across τ (calibrated standard
+    #: errors); ``"independent"`` — the fallback that treats the points as independent (for
+    #: ADEV, TOTDEV, pooled segments): its standard errors are too small.
+    weighting: str = "gls"
 
     def adev(self, taus: np.ndarray) -> np.ndarray:
         """ADEV of the fitted five-term model at ``taus`` (s)."""
@@ -397,7 +401,8 @@ def fit_five_term(res: AllanResult, channel: int = 0) -> FiveTermFit:
     q = _quality(model_dev, np.sqrt(avar), lo, hi)
     Q, N, B, K, R = (float(v) for v in coef)
     sQ, sN, sB, sK, sR = (float(v) for v in std)
-    return FiveTermFit(Q, N, B, K, R, sQ, sN, sB, sK, sR, q)
+    return FiveTermFit(Q, N, B, K, R, sQ, sN, sB, sK, sR, q,
+                       "gls" if n_phase is not None else "independent")
 
 
 def _slopes(taus: np.ndarray, dev: np.ndarray) -> np.ndarray:

@@ -156,3 +156,18 @@ def test_bad_inputs() -> None:
         fit.readout(allan.deviation(y, 10.0, "oadev"), channel=3)
     with pytest.raises(InputError, match="max_gm"):
         fit.fit_filter_model(allan.deviation(y, 10.0, "oadev"), max_gm=5)
+
+
+def test_fallback_weighting_is_reported_and_warned() -> None:
+    """OADEV of one record gets the covariance-weighted fit; TOTDEV falls back to independent
+    points, and the pipeline says so (its standard errors are too small)."""
+    from imunoise import pipeline, recording
+
+    rec = recording.load(recording.example_path())
+    an = pipeline.analyze(rec)
+    assert all(ch.five_term.weighting == "gls" for ch in an.channels)
+    assert not any("independent" in w for ch in an.channels for w in ch.warnings)
+    tot = pipeline.analyze(rec, fit_stat="totdev")
+    for ch in tot.channels:
+        assert ch.five_term.weighting == "independent"
+        assert any("treats the averaging times as independent" in w for w in ch.warnings)
