@@ -106,7 +106,7 @@ class KindInfo:
     si_unit : str
         SI unit of :attr:`Quantity.value_si`, e.g. ``"rad/s/√Hz"``.
     description : str
-        ``"title: details"``, citing the seed-digest equations.
+        ``"title: details"``, citing IEEE Std 952-1997 Annex C where it applies.
     spellings : tuple of str
         Typical datasheet spellings of the unit (all accepted by :func:`parse`).
     display_units : tuple of str
@@ -127,19 +127,22 @@ class KindInfo:
 _KIND_TABLE: tuple[tuple[str, _Dims, str, str, str, str, str], ...] = (
     ("arw", (1, 0, -0.5), "rad/s/√Hz", "0.15 °/√h", "°/√h °/s/√Hz °/h/√Hz mdps/√Hz rad/s/√Hz",
      "°/√hr deg/sqrt(h) deg/rt-hr deg/hr^0.5 rad/√s", "angle random walk: white rate noise "
-     "density N (eq. 128); ARW[°/√h] = 60·N[°/s/√Hz] (eqs. 133-134); rad/s/√Hz = rad/√s"),
+     "density N (IEEE Std 952-1997 C.1); ARW[°/√h] = 60·N[°/s/√Hz]; rad/s/√Hz = rad/√s"),
     ("vrw", (0, 1, -1.5), "m/s²/√Hz", "60 µg/√Hz", "m/s/√h m/s²/√Hz µg/√Hz mg/√Hz",
      "m/s/√hr ug/sqrt(Hz) m/s^2/sqrt(Hz) ft/s/√h", "velocity random walk: white acceleration "
-     "noise density (eq. 128); VRW[m/s/√h] = 60·N[m/s²/√Hz] (eqs. 136-138)"),
+     "noise density (IEEE Std 952-1997 C.1); VRW[m/s/√h] = 60·N[m/s²/√Hz]"),
     ("gyro_bias_instability", (1, 0, -1), "rad/s", "8 °/h", "°/h °/s rad/s", "°/hr deg/hr dph",
-     "gyro bias instability: in-run bias stability B, the Allan flicker floor (eq. 141)"),
+     "gyro bias instability: in-run bias stability B, the Allan flicker floor 0.664·B "
+     "(IEEE Std 952-1997 C.1)"),
     ("accel_bias_instability", (0, 1, -2), "m/s²", "13 µg", "µg mg m/s²", "ug mGal mg·s/h",
-     "accel bias instability: in-run bias stability B, the Allan flicker floor (eq. 141)"),
+     "accel bias instability: in-run bias stability B, the Allan flicker floor 0.664·B "
+     "(IEEE Std 952-1997 C.1)"),
     ("rrw", (1, 0, -1.5), "rad/s²/√Hz", "0.02 °/h/√h", "°/h/√h °/s/√s rad/s²/√Hz",
      "°/h/√hr °/s²/√Hz °/h²/√Hz", "rate random walk: K of the random-walk gyro bias "
-     "(eq. 128); rad/s²/√Hz = rad/s/√s"),
+     "(IEEE Std 952-1997 C.1); rad/s²/√Hz = rad/s/√s"),
     ("accel_random_walk", (0, 1, -2.5), "m/s³/√Hz", "3 µg/√h", "µg/√h µg/√s m/s²/√h m/s³/√Hz",
-     "m/s/h/√h", "acceleration random walk: K of the random-walk accelerometer bias (eq. 128)"),
+     "m/s/h/√h", "acceleration random walk: K of the random-walk accelerometer bias "
+     "(IEEE Std 952-1997 C.1)"),
     ("gyro_turn_on_bias", (1, 0, -1), "rad/s", "0.2 °/s", "°/h °/s mdps rad/s", "dps",
      "gyro turn-on bias: run-to-run bias σ, the initial bias covariance"),
     ("accel_turn_on_bias", (0, 1, -2), "m/s²", "3 mg", "mg µg m/s²", "mGal",
@@ -155,11 +158,11 @@ _KIND_TABLE: tuple[tuple[str, _Dims, str, str, str, str, str], ...] = (
     ("scale_factor", (0, 0, 0), "1", "300 ppm", " ppm %", "ppb",
      "scale factor: scale-factor error or nonlinearity (dimensionless)"),
     ("correlation_time", (0, 0, 1), "s", "100 s", "s min h", "sec hr",
-     "correlation time: τ_c = 1/β of a Gauss-Markov process (eq. 84)"),
+     "correlation time: τ_c = 1/β of a first-order Gauss-Markov process ẋ = −βx + w"),
     ("gyro_noise", (1, 0, -1), "rad/s", "0.1 °/s rms", "°/s mdps rad/s", "dps",
-     "gyro noise: rms output rate noise over the sensor bandwidth (eq. 67)"),
+     "gyro noise: rms output rate noise over the sensor bandwidth (√(∫ one-sided PSD df))"),
     ("accel_noise", (0, 1, -2), "m/s²", "1.5 mg rms", "mg µg m/s²", "ug",
-     "accel noise: rms output noise over the sensor bandwidth (eq. 67)"),
+     "accel noise: rms output noise over the sensor bandwidth (√(∫ one-sided PSD df))"),
     ("bandwidth", (0, 0, -1), "Hz", "100 Hz", "Hz", "kHz",
      "bandwidth: sensor bandwidth or sampling rate"),
     ("gyro_range", (1, 0, -1), "rad/s", "±2000 °/s", "°/s rad/s", "dps rpm",

@@ -3,10 +3,10 @@
 Vendors print the same figure in many spellings (``°/√h``, ``deg/rt-hr``, ``°/s/√Hz``,
 ``mdps/√Hz``, ``deg/hr^0.5`` ...). :func:`parse` reads a number with its unit exactly as printed,
 checks that its dimension fits the requested *kind* (:data:`KINDS`: ARW, VRW, bias instability
-...) and returns the SI value. The conversions everyone gets wrong (seed digest §1.3):
+...) and returns the SI value. The conversions everyone gets wrong (IEEE Std 952-1997 Annex C):
 
-* ``ARW [°/√h] = 60 · N [°/s/√Hz]`` (eqs. 133-134), ``VRW [m/s/√h] = 60 · N [m/s²/√Hz]``
-  (eqs. 136-138): ``√h = 60 √s`` and ``1/√Hz = √s``.
+* ``ARW [°/√h] = 60 · N [°/s/√Hz]``, ``VRW [m/s/√h] = 60 · N [m/s²/√Hz]``: ``√h = 60 √s``
+  and ``1/√Hz = √s``.
 * ``g``, ``mg``, ``µg`` are multiples of standard gravity (1 g = 9.80665 m/s² exactly), never
   grams; ``Gal`` is 1e-2 m/s².
 * Judge by dimension, not by the datasheet label: "bias stability 60 µg/√Hz" is a white-noise
