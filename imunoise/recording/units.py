@@ -22,7 +22,7 @@ import re
 from types import MappingProxyType
 
 from imunoise.errors import InputError, RecordingError
-from imunoise.specs.units import UnitError, read_unit
+from imunoise.specs.units import UnitError, UnitReading, read_unit
 
 __all__ = ["ACCEL_UNITS", "DIMS", "GYRO_UNITS", "KINDS", "LEGACY_SPELLINGS", "SI_UNITS",
            "TIME_UNITS", "agree", "channel_factor", "norm_unit", "parse_unit", "same_unit",
@@ -59,8 +59,8 @@ def norm_unit(unit: str) -> str:
     return u
 
 
-def _table(unit: str) -> tuple[float, tuple[float, float, float], str]:
-    """(factor to SI, dims, what it is) of a channel unit; raises UnitError."""
+def _table(unit: str) -> UnitReading:
+    """Factor to SI, dimension and description of a channel unit; raises UnitError."""
     legacy = LEGACY_SPELLINGS.get(norm_unit(unit)) if len(unit) <= 100 else None
     return read_unit(legacy if legacy is not None else unit)
 
@@ -79,7 +79,7 @@ def unit_family(unit: str) -> str | None:
     if norm_unit(unit) in TIME_UNITS:
         return "time"
     try:
-        dims = _table(unit)[1]
+        dims = _table(unit).dims
     except UnitError:
         return None
     return next((k for k, d in DIMS.items() if d == dims), None)
@@ -137,7 +137,8 @@ def parse_unit(unit: str, kind: str) -> tuple[str, float]:
     if kind == "time" and norm_unit(unit) in TIME_UNITS:
         return "s", TIME_UNITS[norm_unit(unit)]
     try:
-        factor, dims, what = _table(unit)
+        reading = _table(unit)
+        factor, dims, what = reading.factor, reading.dims, reading.what
     except UnitError as exc:
         why = str(exc).split(": ", 1)[1] if str(exc).startswith("cannot read") else str(exc)
         why = "" if kind == "time" else f" ({why})"

@@ -58,7 +58,8 @@ from imunoise.specs.unit_tables import (
 )
 
 __all__ = ["KINDS", "UNIT_SPELLINGS", "UREG", "KindInfo", "Quantity", "Spelling", "UnitError",
-           "alternatives", "describe", "format_value", "from_si", "parse", "read_unit", "to_si"]
+           "UnitReading", "alternatives", "describe", "format_value", "from_si", "parse",
+           "read_unit", "to_si"]
 
 
 class UnitError(InputError):
@@ -484,11 +485,29 @@ def parse(text: str, kind: str) -> Quantity:
     return Quantity(value, info.name, info.si_unit, text, number, unit_text, tuple(quals), expr)
 
 
-def read_unit(text: str) -> tuple[float, tuple[float, float, float], str]:
+@dataclass(frozen=True)
+class UnitReading:
+    """A plain unit read by :func:`read_unit`.
+
+    Attributes
+    ----------
+    factor : float
+        SI value of one unit (``mrad/s`` → 0.001 rad/s).
+    dims : tuple of float
+        Exponents of (angle, length, time).
+    what : str
+        What the unit measures, for messages (``"an angular rate (rad·s^-1)"``).
+    """
+
+    factor: float
+    dims: tuple[float, float, float]
+    what: str
+
+
+def read_unit(text: str) -> UnitReading:
     """A plain unit (no number, no qualifier) read with the table of :func:`parse`.
 
-    ``"mrad/s"`` → ``(0.001, (1, 0, -1), "an angular rate (rad·s^-1)")``: the factor to SI, the
-    exponents of (angle, length, time) and what the unit measures (for messages). Raises
+    ``"mrad/s"`` → ``UnitReading(0.001, (1, 0, -1), "an angular rate (rad·s^-1)")``. Raises
     :class:`UnitError` for empty or over-long (> 100 characters) text, an unknown unit (named),
     bad syntax, or a qualifier such as ``rms``.
     """
@@ -500,7 +519,8 @@ def read_unit(text: str) -> tuple[float, tuple[float, float, float], str]:
         raise UnitError(f"the unit {text!r} carries the qualifier(s) {', '.join(quals)}")
     factor, dims = _evaluate(_Parser(toks, text).parse())
     noun = _DIM_NOUNS.get(dims)
-    return factor, dims, f"{noun} ({_dims_text(dims)})" if noun else f"in {_dims_text(dims)}"
+    return UnitReading(factor, dims,
+                       f"{noun} ({_dims_text(dims)})" if noun else f"in {_dims_text(dims)}")
 
 
 def to_si(text: str, kind: str) -> float:

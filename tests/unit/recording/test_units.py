@@ -73,7 +73,7 @@ def test_the_loader_and_the_datasheet_parser_share_one_table(unit: str, kind: st
     """A unit the datasheet parser reads is read by the loader too, to the same factor."""
     spec_kind = {"gyro": "gyro_noise", "accel": "accel_noise"}[kind]
     assert parse_unit(unit, kind)[1] == spec_units.to_si(f"1 {unit}", spec_kind)
-    assert spec_units.read_unit(unit)[0] == parse_unit(unit, kind)[1]
+    assert spec_units.read_unit(unit).factor == parse_unit(unit, kind)[1]
 
 
 def test_g_is_standard_gravity_exactly() -> None:
