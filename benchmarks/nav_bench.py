@@ -6,8 +6,11 @@ Simulates a drive (the urban_block scenario's segments repeated to ``hours``; IM
 GNSS 1 Hz with velocity, four wheel speeds at 10 Hz) in memory, then runs
 :func:`imunoise.nav.filter.ekf.run` with the drive's geometry (rear wheels, NHC, ZUPT/ZARU, output
 at 10 Hz) for the ``ins15`` and the ``ins21`` layout. Prints the IMU epochs per second of each
-run against the target (≥ 100,000 epochs/s for ins15: 1 h at 200 Hz in ≤ 7.2 s), the time to
-simulate, and the peak resident memory of the process.
+run against the target (≥ 300,000 epochs/s for ins15: 1 h at 200 Hz in ≤ 2.4 s) and against the
+"before" anchor (the figures of the filter with every measurement written inline in the
+compiled loop, measured on the 2-core development machine before the measurement units of
+:mod:`imunoise.nav.measurements`), the time to simulate, and the peak resident memory of the
+process.
 
 The numba compile time is NOT in the numbers: both layouts are first run once on a short
 (100 s) drive, which compiles (or loads from the cache) every kernel; the timed runs then
@@ -30,7 +33,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-TARGET_EPOCHS_PER_S = 100_000.0
+#: Required IMU epochs per second of the ins15 run.
+TARGET_EPOCHS_PER_S = 300_000.0
+#: The anchor: epochs/s of the inline-measurement loop (commit 4b2b8a2, same machine, same
+#: command), to which every run is compared.
+BEFORE_EPOCHS_PER_S = {"ins15": 483_501.0, "ins21": 373_273.0}
 
 
 def _rss_mb() -> float:
@@ -102,6 +109,8 @@ def main(argv: list[str] | None = None) -> int:
         target = (f"target >= {TARGET_EPOCHS_PER_S:,.0f}: "
                   f"{'met' if rate >= TARGET_EPOCHS_PER_S else 'NOT met'}"
                   if layout == "ins15" else "no target")
+        before = BEFORE_EPOCHS_PER_S[layout]
+        target += f"; before {before:,.0f}, now {rate / before:.2f}x of it"
         acc = {s.kind: s.n_accepted for s in res.stats}
         print(f"  {layout} ({len(res.states)} states): {dt:.2f} s, {rate:,.0f} epochs/s "
               f"({target}); {res.n:,} output epochs, updates {acc}")

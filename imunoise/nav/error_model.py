@@ -44,6 +44,7 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from imunoise.constants import (
     DEG,
@@ -52,6 +53,7 @@ from imunoise.constants import (
 )
 from imunoise.errors import InputError
 from imunoise.geo import kernels as _kernels
+from imunoise.geo.kernels import gravity_and_gradient, radii
 from imunoise.noise.discrete import (
     AxisDiscrete,
     DiscreteGM,
@@ -68,8 +70,8 @@ from imunoise.serialize import JsonMixin
 
 __all__ = [
     "DEFAULT_LATITUDE", "LAYOUTS", "AxisDiscrete", "DiscreteGM", "ErrorStateModel", "Nominal",
-    "SensorDiscrete", "build", "discrete", "discretize", "error_dynamics", "normal_gravity",
-    "van_loan",
+    "SensorDiscrete", "build", "discrete", "discretize", "error_dynamics", "fill_fns",
+    "nav_block", "normal_gravity", "van_loan",
 ]
 
 #: Default nominal latitude, rad (45°).
@@ -103,10 +105,6 @@ def normal_gravity(latitude: float, height: float) -> float:
         Ellipsoidal height, m.
     """
     return _gravity_and_gradient(float(latitude), float(height))[0]
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 def _vec3(name: str, v: Any) -> np.ndarray:
@@ -321,7 +319,53 @@ def error_dynamics(
 
 
 def _nav_matrices(st: _Structure, nom: Nominal) -> tuple[np.ndarray, np.ndarray]:
-    """F and G at ``nom``; scalar arithmetic (≈ 4× faster than 3×3 numpy algebra).
+    """F and G at ``nom``: F from the compiled :func:`nav_block` and :func:`fill_fns` (the
+    same kernels the navigation filter evaluates every covariance step), G from the cached
+    structure."""
+    n = len(st.states)
+    C = np.array(nom.C_nb, dtype=np.float64)
+    f_b = np.array(nom.f_b, dtype=np.float64)
+    w_b = np.array(nom.omega_ib_b, dtype=np.float64)
+    F9 = np.empty((9, 9))
+    nav_block(nom.latitude, nom.height, np.array(nom.v_n, dtype=np.float64), C, f_b,
+              OMEGA_EARTH, F9)
+    Fns = np.empty((9, n - 9))
+    s0 = 15 if st.n_core == 21 else -1
+    fill_fns(C, f_b, w_b, np.array(st.accel_idx, dtype=np.int64),
+             np.array(st.accel_ax, dtype=np.int64), np.array(st.gyro_idx, dtype=np.int64),
+             np.array(st.gyro_ax, dtype=np.int64), s0, s0 + 3 if s0 >= 0 else -1, Fns)
+    F = np.zeros((n, n))
+    F[:9, :9] = F9
+    F[:9, 9:] = Fns
+    F[st.decay_idx, st.decay_idx] = st.decay
+    G = st.G0.copy()
+    G[3:6, 0:3] = C
+    G[6:9, 3:6] = C
+    return F, G
+
+
+# --------------------------------------------------------------------------- compiled F
+
+
+@njit(cache=True)
+def nav_block(lat: float, h: float, v: np.ndarray, C: np.ndarray, f_b: np.ndarray, W: float,
+              F9: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Fill F9 (9, 9) with the navigation block of F (δr, δv, δψ rows and columns).
+
+    Parameters
+    ----------
+    lat, h : float
+        Nominal geodetic latitude (rad) and ellipsoidal height (m).
+    v : (3,) m/s
+        Nominal velocity w.r.t. the Earth, NED.
+    C : (3, 3)
+        Nominal C_nb (body FRD → NED).
+    f_b : (3,) m/s²
+        Specific force, body FRD.
+    W : float
+        Earth rate, rad/s (0: no Earth rotation).
+    F9 : (9, 9)
+        Output, 1/s (mixed units per block: δr in m, δv in m/s, δψ in rad).
 
     Derivation (first order, errors estimated − true): with δN = (R_M+h)δL, δE = (R_N+h)cosL δλ,
     δD = −δh, differentiating L̇ = v_N/(R_M+h), λ̇ = v_E/((R_N+h)cos L), ḣ = −v_D gives F_rr
@@ -329,18 +373,19 @@ def _nav_matrices(st: _Structure, nom: Nominal) -> tuple[np.ndarray, np.ndarray]
     ``δv̇ = −[(C f)×]δψ + C δf + v × (2δω_ie + δω_en) − (2ω_ie + ω_en) × δv + δg``, and
     ``Ĉ = (I + [δψ×])C`` with ``Ċ = C[ω_ib×] − [ω_in×]C`` gives
     ``δψ̇ = −ω_in × δψ + C δω_ib − δω_in`` (cf. Groves 2013 §14.2, there with curvilinear
-    position). The tests check every entry against a finite-difference Jacobian of the
-    nonlinear mechanisation.
+    position). Radii and the normal-gravity gradients are :mod:`imunoise.geo.kernels`'s.
+    ``tests/unit/nav/test_error_model.py`` checks every entry against a finite-difference
+    Jacobian of the nonlinear mechanisation.
     """
-    lat, h = nom.latitude, nom.height
-    vn, ve, vd = nom.v_n.tolist()
-    C = nom.C_nb
-    s, c, rm, rn, rmh, rnh, d = _earth(lat, h)
+    vn, ve, vd = v[0], v[1], v[2]
+    s, c = math.sin(lat), math.cos(lat)
+    d = 1.0 - WGS84_E2 * s * s
+    rm, rn = radii(lat)
+    rmh, rnh = rm + h, rn + h
     t = s / c
-    W = OMEGA_EARTH
     drn = rn * WGS84_E2 * s * c / d  # dR_N/dL
     drm = 3.0 * rm * WGS84_E2 * s * c / d  # dR_M/dL
-    _, dg_dlat, dg_dh = _gravity_and_gradient(lat, h)
+    _, dg_dlat, dg_dh = gravity_and_gradient(lat, h)
     # ∂ω/∂δr (metres: δL = δN/(R_M+h), δh = −δD); only the δN and δD columns are non-zero.
     ie0, ie2 = -W * s / rmh, -W * c / rmh  # ω_ie: N and D components of the δN column
     x0 = -ve * drn / (rnh * rnh * rmh)  # ω_en, δN column
@@ -348,38 +393,58 @@ def _nav_matrices(st: _Structure, nom: Nominal) -> tuple[np.ndarray, np.ndarray]
     z0 = -ve * (1.0 / (c * c * rnh) - t * drn / (rnh * rnh)) / rmh
     x2, y2, z2 = ve / rnh**2, -vn / rmh**2, -ve * t / rnh**2  # ω_en, δD column
     a0, a1, a2 = 2.0 * ie0 + x0, y0, 2.0 * ie2 + z0  # 2δω_ie + δω_en, δN column
-    # Rows 3-5 hold v × (a0, a1, a2), v × (x2, y2, z2) and [v×]∂ω_en/∂v − [(2ω_ie + ω_en)×].
+    # rows 3-5 hold v × (a0, a1, a2), v × (x2, y2, z2) and [v×]∂ω_en/∂v − [(2ω_ie + ω_en)×]
     wx, wy, wz = 2.0 * W * c + ve / rnh, -vn / rmh, -2.0 * W * s - ve * t / rnh  # 2ω_ie + ω_en
     ix, iy, iz = W * c + ve / rnh, -vn / rmh, -W * s - ve * t / rnh  # ω_in
-    fn = (C @ nom.f_b).tolist()
+    f0 = C[0, 0] * f_b[0] + C[0, 1] * f_b[1] + C[0, 2] * f_b[2]
+    f1 = C[1, 0] * f_b[0] + C[1, 1] * f_b[1] + C[1, 2] * f_b[2]
+    f2 = C[2, 0] * f_b[0] + C[2, 1] * f_b[1] + C[2, 2] * f_b[2]
     k = drn / (rnh * rmh)
-    nav = np.array([
-        [-vd / rmh, 0.0, vn / rmh, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [t * ve / rmh - k * ve, -vd / rnh - t * vn / rmh + k * vn, ve / rnh,
-         0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
-        [ve * a2 - vd * a1, 0.0, ve * z2 - vd * y2,
-         vd / rmh, -ve * t / rnh + wz, -wy, 0.0, fn[2], -fn[1]],
-        [vd * a0 - vn * a2, 0.0, vd * x2 - vn * z2,
-         -wz, (vd + vn * t) / rnh, wx, -fn[2], 0.0, fn[0]],
-        [vn * a1 - ve * a0 + dg_dlat / rmh, 0.0, vn * y2 - ve * x2 - dg_dh,
-         -vn / rmh + wy, -ve / rnh - wx, 0.0, fn[1], -fn[0], 0.0],
-        [-(ie0 + x0), 0.0, -x2, 0.0, -1.0 / rnh, 0.0, 0.0, iz, -iy],
-        [-y0, 0.0, -y2, 1.0 / rmh, 0.0, 0.0, -iz, 0.0, ix],
-        [-(ie2 + z0), 0.0, -z2, 0.0, t / rnh, 0.0, iy, -ix, 0.0]])
-    n = len(st.states)
-    F = np.zeros((n, n))
-    F[:9, :9] = nav
-    F[3:6, st.accel_idx] = C[:, st.accel_ax]
-    F[6:9, st.gyro_idx] = C[:, st.gyro_ax]
-    if st.n_core == 21:
-        F[3:6, 15:18] = C * nom.f_b
-        F[6:9, 18:21] = C * nom.omega_ib_b
-    F[st.decay_idx, st.decay_idx] = st.decay
-    G = st.G0.copy()
-    G[3:6, 0:3] = C
-    G[6:9, 3:6] = C
-    return F, G
+    F9[:, :] = 0.0
+    F9[0, 0], F9[0, 2], F9[0, 3] = -vd / rmh, vn / rmh, 1.0
+    F9[1, 0] = t * ve / rmh - k * ve
+    F9[1, 1] = -vd / rnh - t * vn / rmh + k * vn
+    F9[1, 2], F9[1, 4] = ve / rnh, 1.0
+    F9[2, 5] = 1.0
+    F9[3, 0], F9[3, 2] = ve * a2 - vd * a1, ve * z2 - vd * y2
+    F9[3, 3], F9[3, 4], F9[3, 5] = vd / rmh, -ve * t / rnh + wz, -wy
+    F9[3, 7], F9[3, 8] = f2, -f1
+    F9[4, 0], F9[4, 2] = vd * a0 - vn * a2, vd * x2 - vn * z2
+    F9[4, 3], F9[4, 4], F9[4, 5] = -wz, (vd + vn * t) / rnh, wx
+    F9[4, 6], F9[4, 8] = -f2, f0
+    F9[5, 0], F9[5, 2] = vn * a1 - ve * a0 + dg_dlat / rmh, vn * y2 - ve * x2 - dg_dh
+    F9[5, 3], F9[5, 4] = -vn / rmh + wy, -ve / rnh - wx
+    F9[5, 6], F9[5, 7] = f1, -f0
+    F9[6, 0], F9[6, 2], F9[6, 4], F9[6, 7], F9[6, 8] = -(ie0 + x0), -x2, -1.0 / rnh, iz, -iy
+    F9[7, 0], F9[7, 2], F9[7, 3], F9[7, 6], F9[7, 8] = -y0, -y2, 1.0 / rmh, -iz, ix
+    F9[8, 0], F9[8, 2], F9[8, 4], F9[8, 6], F9[8, 7] = -(ie2 + z0), -z2, t / rnh, iy, -ix
+
+
+@njit(cache=True)
+def fill_fns(C: np.ndarray, f_b: np.ndarray, w_ib: np.ndarray, aidx: np.ndarray,
+             aax: np.ndarray, gidx: np.ndarray, gax: np.ndarray, sa0: int, sg0: int,
+             Fns: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Fill Fns (9, n − 9): δv̇ = C δf, δψ̇ = C δω through the sensor-error states.
+
+    ``aidx``/``aax`` (``gidx``/``gax``): the states adding to the accel (gyro) error and their
+    body axes; ``sa0``/``sg0``: the first accel/gyro scale-factor state (−1: none), whose
+    columns are ``C diag(f_b)`` and ``C diag(ω_ib)`` (``f_b`` m/s², ``w_ib`` rad/s, body FRD).
+    """
+    Fns[:, :] = 0.0
+    for j in range(aidx.shape[0]):
+        for i in range(3):
+            Fns[3 + i, aidx[j] - 9] += C[i, aax[j]]
+    for j in range(gidx.shape[0]):
+        for i in range(3):
+            Fns[6 + i, gidx[j] - 9] += C[i, gax[j]]
+    if sa0 >= 0:
+        for i in range(3):
+            for a in range(3):
+                Fns[3 + i, sa0 - 9 + a] = C[i, a] * f_b[a]
+    if sg0 >= 0:
+        for i in range(3):
+            for a in range(3):
+                Fns[6 + i, sg0 - 9 + a] = C[i, a] * w_ib[a]
 
 
 @dataclass(frozen=True)

@@ -8,10 +8,11 @@ errors to the numbers ``imunoise navigate --truth`` prints; :func:`nees_band` is
 Errors are estimate − truth: position in NED metres (exact, through ECEF,
 :func:`imunoise.geo.earth.lla_to_ned` at the true position), NED velocity, roll/pitch/yaw
 differences (NED/FRD, wrapped to (−π, π]) and the attitude error rotation vector δψ of
-``Ĉ Cᵀ`` (the filter's φ-angle error, whose covariance is ``NavResult.P_att``). NEES are
-:func:`imunoise.nav.filter.ekf.nees` (χ²₃ for a consistent filter). Epochs before the heading is
-initialised (``NavResult.heading_valid`` False: the heading row of P is held at zero and the
-NED velocity is not yet meaningful) are flagged invalid and left out of the statistics.
+``Ĉ Cᵀ`` (the filter's φ-angle error, whose covariance is ``NavResult.P_att``), all from
+:func:`errors`. NEES are :func:`nees` (χ²₃ for a consistent filter), the one implementation:
+:func:`imunoise.nav.filter.ekf.nees` is :func:`errors` then :func:`nees` too. Epochs before the
+heading is initialised (``NavResult.heading_valid`` False: the heading row of P is held at zero
+and the NED velocity is not yet meaningful) are flagged invalid and left out of the statistics.
 """
 
 from __future__ import annotations
@@ -25,8 +26,10 @@ from scipy.stats import chi2
 
 from imunoise.errors import InputError
 from imunoise.geo import attitude, earth
+from imunoise.nav.inputs import _array
 
-__all__ = ["ErrorSummary", "TrajectoryErrors", "compare", "nees_band", "summarize"]
+__all__ = ["ErrorSummary", "TrajectoryErrors", "compare", "errors", "nees", "nees_band",
+           "summarize"]
 
 
 def nees_band(dof: int = 3, runs: int = 1, level: float = 0.95) -> tuple[float, float]:
@@ -98,34 +101,92 @@ def compare(result: Any, truth: Any) -> TrajectoryErrors:
     if not isinstance(truth, TruthTable):
         raise InputError(f"truth: expected a TruthTable, got {type(truth).__name__}")
     tr = truth.at(result.time)
-    e_ned = earth.lla_to_ned(result.lla[:, 0], result.lla[:, 1], result.lla[:, 2],
-                             tr.lla[:, 0], tr.lla[:, 1], tr.lla[:, 2])
-    e_v = np.asarray(result.v_ned) - tr.v_ned
-    d = np.asarray(result.rpy) - tr.rpy_ned
-    e_rpy = np.pi - np.mod(np.pi - d, 2.0 * np.pi)
-    c_hat = attitude.rpy_to_dcm(result.rpy)
-    c_true = attitude.rpy_to_dcm(tr.rpy_ned)
-    e_psi = attitude.dcm_to_rotvec(c_hat @ np.swapaxes(c_true, -1, -2))
-    n = [_nees(e, P) for e, P in ((np.asarray(e_ned), result.P_pos), (e_v, result.P_vel),
-                                  (np.asarray(e_psi), result.P_att))]
-    return TrajectoryErrors(np.array(result.time), np.asarray(e_ned), e_v, e_rpy,
-                            np.asarray(e_psi), n[0], n[1], n[2],
-                            np.array(result.heading_valid, dtype=bool))
+    e = errors(result, tr.lla, tr.v_ned, tr.rpy_ned)
+    n = [nees(e[k], P) for k, P in (("pos", result.P_pos), ("vel", result.P_vel),
+                                    ("att", result.P_att))]
+    return TrajectoryErrors(np.array(result.time), e["pos"], e["vel"], e["rpy"], e["att"],
+                            n[0], n[1], n[2], np.array(result.heading_valid, dtype=bool))
 
 
-def _nees(e: np.ndarray, P: Any) -> np.ndarray:
-    """``eᵀ P⁻¹ e`` per epoch, (N,), batched; NaN where P is not positive definite.
+def errors(result: Any, truth_lla: Any = None, truth_v_ned: Any = None,
+           truth_rpy: Any = None) -> dict[str, np.ndarray]:
+    """Errors (estimate − truth) of a NavResult at its N epochs, for the truths given.
 
-    The same numbers as :func:`imunoise.nav.filter.ekf.nees` (which loops over the epochs), with the
-    same errors: δr NED through ECEF, δv, and δψ = rotation vector of Ĉ Cᵀ.
+    Parameters
+    ----------
+    result : NavResult
+    truth_lla : (N, 3), optional
+        True IMU position [lat rad, lon rad, h m] → ``"pos"``: δr (N, 3), NED m, exact
+        through ECEF at the true position.
+    truth_v_ned : (N, 3), optional
+        True NED velocity, m/s → ``"vel"``: δv (N, 3).
+    truth_rpy : (N, 3), optional
+        True NED/FRD roll, pitch, yaw, rad → ``"att"``: δψ (N, 3), the rotation vector of
+        ``Ĉ Cᵀ`` (the φ-angle error), and ``"rpy"``: the wrapped angle differences.
     """
-    p = np.asarray(P, dtype=np.float64)
-    out = np.full(e.shape[0], np.nan)
-    scale = np.maximum(np.abs(p).max(axis=(1, 2)), 1e-300)
-    ok = np.linalg.eigvalsh(p / scale[:, None, None])[:, 0] > 1e-12
-    if np.any(ok):
-        y = np.linalg.solve(p[ok], e[ok][..., None])[..., 0]
-        out[ok] = np.einsum("ki,ki->k", e[ok], y)
+    n = int(np.asarray(result.time).size)
+    out: dict[str, np.ndarray] = {}
+    if truth_lla is not None:
+        tr = _array("truth_lla", truth_lla, (n, 3))
+        out["pos"] = np.asarray(earth.lla_to_ned(result.lla[:, 0], result.lla[:, 1],
+                                                 result.lla[:, 2], tr[:, 0], tr[:, 1],
+                                                 tr[:, 2]), dtype=np.float64)
+    if truth_v_ned is not None:
+        out["vel"] = np.asarray(result.v_ned) - _array("truth_v_ned", truth_v_ned, (n, 3))
+    if truth_rpy is not None:
+        rpy = _array("truth_rpy", truth_rpy, (n, 3))
+        d = np.asarray(result.rpy) - rpy
+        out["rpy"] = np.pi - np.mod(np.pi - d, 2.0 * np.pi)
+        c_hat = attitude.rpy_to_dcm(result.rpy)
+        c_true = attitude.rpy_to_dcm(rpy)
+        out["att"] = np.asarray(attitude.dcm_to_rotvec(c_hat @ np.swapaxes(c_true, -1, -2)),
+                                dtype=np.float64)
+    return out
+
+
+def nees(e: Any, P: Any) -> np.ndarray:
+    """Normalised estimation error squared ``eᵀ P⁻¹ e`` per epoch, (N,).
+
+    Parameters
+    ----------
+    e : (N, k)
+        Errors (estimate − truth) in the units of the covariance.
+    P : (N, k, k)
+        Their covariance blocks (symmetric).
+
+    Returns
+    -------
+    ndarray, (N,)
+        χ²_k-distributed for a consistent filter; NaN where P is not positive definite (its
+        Cholesky factorisation fails, e.g. the heading row held at zero before the heading
+        is initialised) or e is not finite. Computed as ``|L⁻¹e|²``, ``P = L Lᵀ``.
+    """
+    ea = np.asarray(e, dtype=np.float64)
+    pa = np.asarray(P, dtype=np.float64)
+    if ea.ndim != 2 or pa.shape != (ea.shape[0], ea.shape[1], ea.shape[1]):
+        raise InputError(f"e, P: expected shapes (N, k) and (N, k, k), got {ea.shape} and "
+                         f"{pa.shape}")
+    out = np.full(ea.shape[0], np.nan)
+    ok = (np.all(np.isfinite(pa), axis=(1, 2)) & np.all(np.isfinite(ea), axis=1)
+          & np.all(np.diagonal(pa, axis1=1, axis2=2) > 0.0, axis=1))
+    idx = np.flatnonzero(ok)
+    if idx.size == 0:
+        return out
+    try:
+        L = np.linalg.cholesky(pa[idx])
+    except np.linalg.LinAlgError:  # some blocks are not positive definite: one by one
+        keep, Ls = [], []
+        for k in idx:
+            try:
+                Ls.append(np.linalg.cholesky(pa[k]))
+            except np.linalg.LinAlgError:
+                continue
+            keep.append(k)
+        if not keep:
+            return out
+        idx, L = np.array(keep), np.array(Ls)
+    y = np.linalg.solve(L, ea[idx][..., None])[..., 0]
+    out[idx] = np.einsum("ki,ki->k", y, y)
     return out
 
 

@@ -18,36 +18,15 @@ import math
 import numpy as np
 from numba import njit
 
-from imunoise.constants import (
-    OMEGA_EARTH,
-    WGS84_A,
-    WGS84_E2,
-    WGS84_F,
-    WGS84_GAMMA_E,
-    WGS84_SOMIGLIANA_K,
-)
+from imunoise.constants import OMEGA_EARTH
 from imunoise.geo.kernels import earth_rate_n, radii, transport_rate_n, transport_rate_sc
 from imunoise.geo.kernels import normal_gravity as gravity_n
 
 __all__ = ["earth_rate_n", "gravity_n", "mech_step", "radii", "run", "transport_rate_n"]
 
-_A, _E2, _F, _W = WGS84_A, WGS84_E2, WGS84_F, OMEGA_EARTH
-_GE, _K = WGS84_GAMMA_E, WGS84_SOMIGLIANA_K
+_W = OMEGA_EARTH
 #: Below this squared angle (rad²) the trigonometric coefficients use their Taylor series.
 _SMALL2 = 1e-4
-
-
-# --------------------------------------------------------------------------- geodesy
-
-
-
-
-
-
-
-
-
-
 
 
 # --------------------------------------------------------------------------- small algebra
@@ -144,8 +123,8 @@ def mech_step(pos: np.ndarray, v_n: np.ndarray, q_nb: np.ndarray, dtheta: np.nda
     # Coriolis term of a body at rest would otherwise see ½ ζ×f/dt of spurious velocity)
     sl, cl = math.sin(lat0), math.cos(lat0)
     cl0 = cl
-    dd = 1.0 - _E2 * sl * sl
-    rm0h, rn0h = _A * (1.0 - _E2) / dd**1.5 + h0, _A / math.sqrt(dd) + h0
+    rm0, rn0 = radii(lat0)
+    rm0h, rn0h = rm0 + h0, rn0 + h0
     wn, we, wd = transport_rate_sc(sl, cl, rm0h, rn0h, vn0, ve0)
     g = gravity_n(lat0, h0)
     m0, m1, m2 = _cross((w * cl + wn) * dt, we * dt, (-w * sl + wd) * dt, f0, f1, f2)
@@ -161,8 +140,7 @@ def mech_step(pos: np.ndarray, v_n: np.ndarray, q_nb: np.ndarray, dtheta: np.nda
     latm, hm = 0.5 * (lat0 + lat1), 0.5 * (h0 + h1)
     vnm, vem, vdm = 0.5 * (vn0 + vn1), 0.5 * (ve0 + ve1), 0.5 * (vd0 + vd1)
     sl, cl = math.sin(latm), math.cos(latm)
-    dd = 1.0 - _E2 * sl * sl
-    rmm, rnm = _A * (1.0 - _E2) / dd**1.5, _A / math.sqrt(dd)
+    rmm, rnm = radii(latm)
     wn, we, wd = transport_rate_sc(sl, cl, rmm + hm, rnm + hm, vnm, vem)
     g = gravity_n(latm, hm)
     z0, z1, z2 = (w * cl + wn) * dt, we * dt, (-w * sl + wd) * dt  # ζ = ω_in dt
@@ -183,8 +161,8 @@ def mech_step(pos: np.ndarray, v_n: np.ndarray, q_nb: np.ndarray, dtheta: np.nda
     h1 = h0 - 0.5 * (vd0 + vd1) * dt
     rm1h = 2.0 * rmm - (rm0h - h0) + h1
     lat1 = lat0 + 0.5 * (vn0 / rm0h + vn1 / rm1h) * dt
-    sl1, cl1 = math.sin(lat1), math.cos(lat1)
-    rn1h = _A / math.sqrt(1.0 - _E2 * sl1 * sl1) + h1
+    cl1 = math.cos(lat1)
+    rn1h = radii(lat1)[1] + h1
     lon1 = lon0 + 0.5 * (ve0 / (rn0h * cl0) + ve1 / (rn1h * cl1)) * dt
 
     # attitude: C_nb(k) = exp(−[ζ×]) C_nb(k−1) exp([φ×])

@@ -29,15 +29,13 @@ from scipy.stats import chi2
 from imunoise.constants import OMEGA_EARTH
 from imunoise.errors import InputError
 from imunoise.geo import attitude, earth
-from imunoise.nav.measurements import StateLayout
+from imunoise.nav.measurements.kinds.gnss_position import GNSS_WHITE_FLOOR
+from imunoise.nav.measurements.layout import StateLayout
 from imunoise.noise.models import NoiseModel
 
-__all__ = ["Init", "initialize", "reference_fix", "sensor_p0", "static_flags"]
+__all__ = ["GNSS_WHITE_FLOOR", "Init", "initialize", "reference_fix", "sensor_p0",
+           "static_flags"]
 
-#: Fraction of each fix's variance always kept white in R when the GNSS error states carry the
-#: rest (with ``gnss_error_fraction`` = 1 it keeps S positive definite; it adds 1e-4 of the fix
-#: variance, a 5e-5 relative change of its σ).
-GNSS_WHITE_FLOOR = 1e-4
 #: Initial 1σ used for a bias/scale state whose figure the model lacks (accel m/s², gyro
 #: rad/s, scale factor): a conservative consumer-MEMS level.
 DEFAULT_SIGMA = {"accel": 0.05, "gyro": 0.01, "scale": 1e-3}

@@ -3,10 +3,11 @@
 Conventions of :mod:`imunoise.nav.filter.ekf` / :mod:`imunoise.nav.error_model`. numba,
 ``cache=True``.
 
-* :func:`nav_block` re-implements ``process_noise._nav_matrices`` (the 9 × 9 navigation block of
-  F, incl. the gravity gradients) and :func:`fill_fns` the sensor-coupling columns, so that F
-  can be rebuilt at the current nominal every covariance step; ``tests/test_nav_ekf.py`` checks
-  the result against :func:`imunoise.nav.error_model.error_dynamics` to 1e-12.
+* :func:`nav_block` (the 9 × 9 navigation block of F, incl. the gravity gradients) and
+  :func:`fill_fns` (the sensor-coupling columns) are :mod:`imunoise.nav.error_model`'s
+  compiled kernels, re-exported: the filter rebuilds F with them at the current nominal every
+  covariance step, and :func:`imunoise.nav.error_model.error_dynamics` (``imunoise q``) builds
+  its F with the same two functions — one implementation.
 * :func:`propagate` is ``P ← Φ P Φᵀ + Qd`` with the trapezoidal rule of
   :func:`imunoise.nav.error_model.discretize` (``Φ = I + FΔt + ½(FΔt)²``,
   ``Qd = ½(Φ G Qc Gᵀ Φᵀ + G Qc Gᵀ)Δt``), evaluated block-wise: the sensor-error rows of F are
@@ -22,99 +23,22 @@ Conventions of :mod:`imunoise.nav.filter.ekf` / :mod:`imunoise.nav.error_model`.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 from numba import njit
 
-from imunoise.constants import (
-    WGS84_A,
-    WGS84_E2,
-    WGS84_F,
-    WGS84_GAMMA_E,
-    WGS84_SOMIGLIANA_K,
-)
 from imunoise.geo.kernels import gravity_and_gradient as grav_grad
+from imunoise.nav.error_model import fill_fns, nav_block
 
-__all__ = ["S_ACCEPTED", "S_NUMERICAL", "S_REJECTED", "fill_fns", "grav_grad", "kf_update",
-           "nav_block", "propagate", "propagate_gm"]
+__all__ = ["S_ACCEPTED", "S_NUMERICAL", "S_REJECTED", "fill_fns", "gate_thresholds",
+           "grav_grad", "kf_update", "nav_block", "propagate", "propagate_gm"]
 
-_A, _E2, _F = WGS84_A, WGS84_E2, WGS84_F
-_GE, _K = WGS84_GAMMA_E, WGS84_SOMIGLIANA_K
 # update status
 S_ACCEPTED, S_REJECTED, S_NUMERICAL = 1, 0, -1
 
 
-# --------------------------------------------------------------------------- error dynamics
-
-
-
-
-@njit(cache=True)
-def nav_block(lat: float, h: float, v: np.ndarray, C: np.ndarray, f_b: np.ndarray, W: float,
-              F9: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Fill F9 (9, 9): the navigation block of ``process_noise._nav_matrices`` (Earth rate W)."""
-    vn, ve, vd = v[0], v[1], v[2]
-    s, c = math.sin(lat), math.cos(lat)
-    d = 1.0 - _E2 * s * s
-    rn = _A / math.sqrt(d)
-    rm = _A * (1.0 - _E2) / d**1.5
-    rmh, rnh = rm + h, rn + h
-    t = s / c
-    drn = rn * _E2 * s * c / d
-    drm = 3.0 * rm * _E2 * s * c / d
-    _, dg_dlat, dg_dh = grav_grad(lat, h)
-    ie0, ie2 = -W * s / rmh, -W * c / rmh
-    x0 = -ve * drn / (rnh * rnh * rmh)
-    y0 = vn * drm / rmh**3
-    z0 = -ve * (1.0 / (c * c * rnh) - t * drn / (rnh * rnh)) / rmh
-    x2, y2, z2 = ve / rnh**2, -vn / rmh**2, -ve * t / rnh**2
-    a0, a1, a2 = 2.0 * ie0 + x0, y0, 2.0 * ie2 + z0
-    wx, wy, wz = 2.0 * W * c + ve / rnh, -vn / rmh, -2.0 * W * s - ve * t / rnh
-    ix, iy, iz = W * c + ve / rnh, -vn / rmh, -W * s - ve * t / rnh
-    f0 = C[0, 0] * f_b[0] + C[0, 1] * f_b[1] + C[0, 2] * f_b[2]
-    f1 = C[1, 0] * f_b[0] + C[1, 1] * f_b[1] + C[1, 2] * f_b[2]
-    f2 = C[2, 0] * f_b[0] + C[2, 1] * f_b[1] + C[2, 2] * f_b[2]
-    k = drn / (rnh * rmh)
-    F9[:, :] = 0.0
-    F9[0, 0], F9[0, 2], F9[0, 3] = -vd / rmh, vn / rmh, 1.0
-    F9[1, 0] = t * ve / rmh - k * ve
-    F9[1, 1] = -vd / rnh - t * vn / rmh + k * vn
-    F9[1, 2], F9[1, 4] = ve / rnh, 1.0
-    F9[2, 5] = 1.0
-    F9[3, 0], F9[3, 2] = ve * a2 - vd * a1, ve * z2 - vd * y2
-    F9[3, 3], F9[3, 4], F9[3, 5] = vd / rmh, -ve * t / rnh + wz, -wy
-    F9[3, 7], F9[3, 8] = f2, -f1
-    F9[4, 0], F9[4, 2] = vd * a0 - vn * a2, vd * x2 - vn * z2
-    F9[4, 3], F9[4, 4], F9[4, 5] = -wz, (vd + vn * t) / rnh, wx
-    F9[4, 6], F9[4, 8] = -f2, f0
-    F9[5, 0], F9[5, 2] = vn * a1 - ve * a0 + dg_dlat / rmh, vn * y2 - ve * x2 - dg_dh
-    F9[5, 3], F9[5, 4] = -vn / rmh + wy, -ve / rnh - wx
-    F9[5, 6], F9[5, 7] = f1, -f0
-    F9[6, 0], F9[6, 2], F9[6, 4], F9[6, 7], F9[6, 8] = -(ie0 + x0), -x2, -1.0 / rnh, iz, -iy
-    F9[7, 0], F9[7, 2], F9[7, 3], F9[7, 6], F9[7, 8] = -y0, -y2, 1.0 / rmh, -iz, ix
-    F9[8, 0], F9[8, 2], F9[8, 4], F9[8, 6], F9[8, 7] = -(ie2 + z0), -z2, t / rnh, iy, -ix
-
-
-@njit(cache=True)
-def fill_fns(C: np.ndarray, f_b: np.ndarray, w_ib: np.ndarray, aidx: np.ndarray,
-             aax: np.ndarray, gidx: np.ndarray, gax: np.ndarray, sa0: int, sg0: int,
-             Fns: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Fill Fns (9, n − 9): δv̇ = C δf, δψ̇ = C δω through the sensor-error states."""
-    Fns[:, :] = 0.0
-    for j in range(aidx.shape[0]):
-        for i in range(3):
-            Fns[3 + i, aidx[j] - 9] += C[i, aax[j]]
-    for j in range(gidx.shape[0]):
-        for i in range(3):
-            Fns[6 + i, gidx[j] - 9] += C[i, gax[j]]
-    if sa0 >= 0:
-        for i in range(3):
-            for a in range(3):
-                Fns[3 + i, sa0 - 9 + a] = C[i, a] * f_b[a]
-    if sg0 >= 0:
-        for i in range(3):
-            for a in range(3):
-                Fns[6 + i, sg0 - 9 + a] = C[i, a] * w_ib[a]
+# --------------------------------------------------------------------------- covariance step
 
 
 @njit(cache=True)
@@ -228,6 +152,25 @@ def propagate_gm(P: np.ndarray, F9: np.ndarray, Fns: np.ndarray, dec: np.ndarray
 
 
 # --------------------------------------------------------------------------- update
+
+
+def gate_thresholds(alpha: float, m_max: int) -> np.ndarray:
+    """The χ² gate: ``χ²_m(1 − alpha)`` for m = 0 … m_max, shape (m_max + 1,), entry 0 unused.
+
+    An innovation of m rows is accepted when ``NIS = rᵀS⁻¹r ≤ thr[m]``; ``alpha`` is the
+    false-rejection probability of a consistent filter (0: no gate, every threshold ∞).
+    """
+    return _thresholds(float(alpha), int(m_max)).copy()
+
+
+@lru_cache(maxsize=32)
+def _thresholds(alpha: float, m_max: int) -> np.ndarray:
+    from scipy.stats import chi2
+
+    out = np.zeros(m_max + 1)
+    for m in range(1, m_max + 1):
+        out[m] = math.inf if alpha == 0.0 else float(chi2.ppf(1.0 - alpha, m))
+    return out
 
 
 @njit(cache=True)

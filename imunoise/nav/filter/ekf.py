@@ -30,7 +30,7 @@ A receiver's position solution has errors correlated over tens of seconds (multi
 atmosphere, satellite geometry); treating each fix as independent makes the filter
 overconfident: on ``urban_block`` (τ = 30 s, ADIS16465-1, seeds 0-7) the 8-run average
 position NEES has a mean of ≈ 57 instead of 3; with the states, 3.1, inside the 95 % band at
-every epoch (``tests/test_nav_gnss_error.py``).
+every epoch (``tests/integration/test_nav_gnss_error.py``).
 With ``gnss_error_tau_s = τ > 0`` the fix is modelled as ``z = p_antenna + e_g + v``: e_g
 (NED, m; states ``eg_n``, ``eg_e``, ``eg_d``) is a first-order Gauss-Markov process per axis,
 ``ė_g = −e_g/τ + w`` (seed digest §1.5, form 2, eq. 114), with stationary variance
@@ -62,25 +62,31 @@ IMU step, as the filter model says. The strapdown step is
 :func:`imunoise.nav.mechanization.mech_step` (two-sample coning/sculling) at every IMU epoch. The
 covariance is propagated every ``cov_every`` IMU epochs (default: the integer nearest to
 0.02 s, i.e. 4 at 200 Hz) and always right before a measurement update, with F and G of
-:func:`imunoise.nav.error_model.error_dynamics` evaluated at the current nominal (a compiled
-re-implementation, tested equal to 1e-12) using the mean corrected f_b and ω_ib_b over the
-covariance step, and discretised by the trapezoidal rule of
+:func:`imunoise.nav.error_model.error_dynamics` evaluated at the current nominal (the same
+compiled kernels, :func:`imunoise.nav.error_model.nav_block` and ``fill_fns``) using the mean
+corrected f_b and ω_ib_b over the covariance step, and discretised by the trapezoidal rule of
 :func:`imunoise.nav.error_model.discretize`: ``Φ = I + FΔt + ½(FΔt)²``, ``Qd = ½(ΦQΦᵀ + Q)Δt``
 with ``Q = G Qc Gᵀ``. It agrees with the exact Van Loan discretisation to O(Δt³): measured
-at the default 0.02 s step for an ADIS16465-class model while driving (``tests/test_nav_ekf.py``)
-``ΦPΦᵀ + Qd`` differs by ≤ 8e-8 of √(P_ii P_jj) and Qd alone by 3e-4 of its largest entry.
+at the default 0.02 s step for an ADIS16465-class model while driving
+(``tests/unit/nav/test_ekf.py``) ``ΦPΦᵀ + Qd`` differs by ≤ 8e-8 of √(P_ii P_jj) and Qd alone
+by 3e-4 of its largest entry.
 
 Updates
 -------
 ``r = ẑ − z``, ``S = HPHᵀ + R``, gate ``NIS = rᵀS⁻¹r ≤ χ²_m(1 − gating_alpha)`` (m the
-measurement dimension; rejected updates are counted per kind, never silently dropped), then
-``K = PHᵀS⁻¹``, ``δx̂ = K r`` and the Joseph form ``P ← (I − KH)P(I − KH)ᵀ + KRKᵀ``. Closed
-loop: δx̂ is injected into the nominal at once (``measurements.inject``: ``L −= δN/(R_M+h)``,
-``λ −= δE/((R_N+h) cos L)``, ``h += δD``, ``v −= δv``, ``C ← exp(−[δψ×])Ĉ`` exactly through the
-rotation vector, ``b ← b + (1 + ŝ)δb``, ``s ← s + (1 + ŝ)δs``, GM likewise, ``ε ← ε − δε``) and
-reset to 0. The reset Jacobian is taken as the identity (first order: the exact one differs
-from I by terms of the order of δψ, ~1e-3 or less, which are neglected, as is usual).
-Measurements (models in :mod:`imunoise.nav.measurements`):
+rows of this update, which may vary from one update to the next; rejected updates are counted
+per kind, never silently dropped), then ``K = PHᵀS⁻¹``, ``δx̂ = K r`` and the Joseph form
+``P ← (I − KH)P(I − KH)ᵀ + KRKᵀ``. Closed loop: δx̂ is injected into the nominal at once
+(:func:`imunoise.nav.filter.kernels.inject`: ``L −= δN/(R_M+h)``, ``λ −= δE/((R_N+h) cos L)``,
+``h += δD``, ``v −= δv``, ``C ← exp(−[δψ×])Ĉ`` exactly through the rotation vector,
+``b ← b + (1 + ŝ)δb``, ``s ← s + (1 + ŝ)δs``, GM likewise, ``ε ← ε − δε``) and reset to 0. The
+reset Jacobian is taken as the identity (first order: the exact one differs from I by terms
+of the order of δψ, ~1e-3 or less, which are neglected, as is usual).
+Measurements: every kind is a unit of :mod:`imunoise.nav.measurements` (one module each under
+``measurements/kinds``, the protocol in :mod:`imunoise.nav.measurements.protocol`); the loop
+calls the registered units by index and knows none of them, and a kind registered with
+:func:`imunoise.nav.measurements.register` runs with the built-ins (its statistics follow
+those of :data:`KINDS` in ``NavResult.stats``). The built-in kinds:
 
 1. GNSS antenna position (lever arm ``gnss_lever_arm_b``) with the fix's own σ (ENU → NED;
    with GNSS error states: its white part, and ê_g added to the prediction), the prediction
@@ -125,26 +131,29 @@ and column of P are held at zero, ZUPT/ZARU run while standing, GNSS updates wai
 first GNSS velocity with horizontal speed ≥ ``heading_speed_min`` (while moving) the attitude
 and velocity are turned so that the predicted antenna course equals the GNSS course, position
 and velocity are reset from that fix, and P's yaw variance is set to ``σ_v²/|v|² + (1°)²``
-(yaw, position and velocity cross-covariances zeroed). Roll/pitch and heading errors after the
-static alignment are correlated with the sensor errors (they absorb the accelerometer and gyro
-biases); P0 carries that correlation (``_align``). Position from the last GNSS fix at or before
-the end of the alignment (else the first one after).
+(yaw, position and velocity cross-covariances zeroed). That initialisation is the ``init`` hook
+of the GNSS position unit (it consumes the same fixes), not a measurement update and not code
+of the loop. Roll/pitch and heading errors after the static alignment are correlated with the
+sensor errors (they absorb the accelerometer and gyro biases); P0 carries that correlation
+(``_align``). Position from the last GNSS fix at or before the end of the alignment (else the
+first one after).
 
 Measurements at or before the initial epoch are not used; a measurement is processed at the
 IMU epoch nearest to its time (several of one kind within one IMU interval: the first is used,
 the others counted as skipped).
 
-Speed: the whole loop is one numba function (:func:`imunoise.nav.filter.loop.run`); measured on
-the 2-core development machine, 47 min of 200 Hz driving with 1 Hz GNSS and 10 Hz rear wheels
-run at ≈ 4.6e5 IMU epochs/s with "ins15" (23 states incl. GM and wheel scales) and ≈ 3.7e5
-with "ins21" (29 states), after a one-off compilation of ≈ 30 s (cached on disk). The three
-GNSS error states cost ≈ 13 % (same drive, CPU time: "ins15" 4.3e5 → 3.8e5 epochs/s,
-"ins21" 3.5e5 → 3.0e5).
+Speed: the loop is one numba function (:func:`imunoise.nav.filter.loop.run`) calling the units
+through first-class function pointers; ``benchmarks/nav_bench.py`` (1 h at 200 Hz, 1 Hz GNSS,
+10 Hz wheels) prints the IMU epochs/s against its target and against the figures of the loop
+with inline measurements (≈ 4.8e5 "ins15", 3.7e5 "ins21" on the 2-core development machine),
+after a one-off compilation of ≈ 30-60 s (cached on disk). The three GNSS error states cost
+≈ 13 % (CPU time, measured with the inline loop).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -155,6 +164,7 @@ from imunoise.errors import InputError
 from imunoise.geo import attitude, earth
 from imunoise.nav.filter import align as _align
 from imunoise.nav.filter import loop as _filter
+from imunoise.nav.filter.dynamics import gate_thresholds
 from imunoise.nav.filter.result import KINDS, MeasurementStats, NavResult, build_result, nees
 from imunoise.nav.inputs import (
     GnssInput,
@@ -166,21 +176,25 @@ from imunoise.nav.inputs import (
     _number,
     _vec_tuple,
 )
-from imunoise.nav.measurements import WHEEL_NAMES, WHEEL_SCALE_MODES, state_layout
+from imunoise.nav.measurements import protocol as _p
+from imunoise.nav.measurements import registry
+from imunoise.nav.measurements.kinds.gnss_position import HEADING_RESET_MARGIN
+from imunoise.nav.measurements.kinds.wheel_speed import STEER_SPEED_MIN, WHEEL_CONFIGS
+from imunoise.nav.measurements.layout import (
+    WHEEL_NAMES,
+    WHEEL_SCALE_MODES,
+    pack_layout,
+    state_layout,
+)
 from imunoise.noise.models import NoiseModel
 from imunoise.serialize import jsonable
 
-__all__ = ["BODY_FRAMES", "KINDS", "WHEEL_CONFIGS", "GnssInput", "ImuInput", "InitialState",
-           "MeasurementStats", "NavConfig", "NavResult", "WheelInput", "nees", "run"]
+__all__ = ["BODY_FRAMES", "HEADING_RESET_MARGIN", "KINDS", "STEER_SPEED_MIN", "WHEEL_CONFIGS",
+           "GnssInput", "ImuInput", "InitialState", "MeasurementStats", "NavConfig",
+           "NavResult", "WheelInput", "nees", "run"]
 
-#: Wheel configurations.
-WHEEL_CONFIGS: tuple[str, ...] = ("none", "rear", "four", "four_steer")
 #: Body frames of the inputs.
 BODY_FRAMES: tuple[str, ...] = ("flu", "frd")
-#: Extra 1σ added to the heading after the GNSS-course reset, rad.
-HEADING_RESET_MARGIN = 1.0 * DEG
-#: Below this rear-axle speed the "four" configuration takes θ_S = 0, m/s.
-STEER_SPEED_MIN = 0.5
 #: Target covariance step of the default ``cov_every``, s.
 COV_STEP_S = 0.02
 #: Default output rate, Hz.
@@ -508,56 +522,104 @@ def run(imu: ImuInput, noise_model: NoiseModel, config: NavConfig | None = None,
     init = _align.initialize(t, dth, dvl, dts, static, gnss, cfg, lay, noise_model, initial,
                              lev_g, g_var)
     notes += list(init.notes)
-    use_v = cfg.use_gnss_velocity and has_v
-    if init.pending and not has_v and g_t.size >= 3:
-        g_v, g_vvar = _course_velocity(g_t, g_lla, g_var)
-        has_v = True
-        notes.append("heading: the GNSS fixes have no velocity; the heading reset uses "
-                     "central differences of the fix positions (coarse: σ_v = σ_pos/(√2 Δt))")
+    gdata = None
+    if gnss is not None:
+        c_v, c_vvar, has_course = g_v, g_vvar, has_v
+        if init.pending and not has_v and g_t.size >= 3:
+            c_v, c_vvar = _course_velocity(g_t, g_lla, g_var)
+            has_course = True
+            notes.append("heading: the GNSS fixes have no velocity; the heading reset uses "
+                         "central differences of the fix positions (coarse: σ_v = σ_pos/"
+                         "(√2 Δt))")
+        gdata = _p.GnssData(g_t, g_lla, g_var, g_v, g_vvar, has_v, c_v, c_vvar, has_course)
+    wdata = None if wheels is None else _p.WheelData(wt, wdt, wspd, wsteer, wmask)
     k0 = init.k0
-    half = 0.5 * tau
-    g_start = int(np.searchsorted(g_t, t[k0] + half, side="right"))
-    w_start = int(np.searchsorted(wt - wdt, t[k0] - half, side="left")) if wt.size else 0
     rate = 1.0 / tau
     cov_every = cfg.cov_every or max(1, round(COV_STEP_S * rate))
     out_every = cfg.out_every or max(1, round(rate / OUT_RATE_HZ))
     out_k = np.arange(k0, t.size, out_every, dtype=np.int64)
     if out_k[-1] != t.size - 1:
         out_k = np.append(out_k, t.size - 1)
-    nhc_every = max(1, round(rate / cfg.nhc_rate_hz))
-    zupt_every = max(1, round(rate / cfg.zupt_rate_hz))
-    n_steps = t.size - k0
-    n_log = (2 * g_t.size + wt.size + n_steps // nhc_every + 2 * (n_steps // zupt_every) + 8)
-    fcfg = np.zeros(_filter.N_FCFG)
-    fcfg[_filter.F_WHEEL_SIG] = cfg.wheel_sigma
-    fcfg[_filter.F_NHC_SY], fcfg[_filter.F_NHC_SZ] = cfg.nhc_sigma
-    fcfg[_filter.F_ZUPT_SIG] = cfg.zupt_sigma
-    fcfg[_filter.F_ZARU_SIG] = max(cfg.zaru_sigma, 1e-12)
-    fcfg[_filter.F_WHEELBASE], fcfg[_filter.F_TRACK] = wheelbase, track
-    fcfg[_filter.F_HEAD_VMIN] = cfg.heading_speed_min
-    fcfg[_filter.F_HEAD_MARGIN] = HEADING_RESET_MARGIN
-    fcfg[_filter.F_OMEGA] = earth.earth_rate_ecef()[2] if cfg.earth_rotation else 0.0
-    fcfg[_filter.F_STEER_VMIN] = STEER_SPEED_MIN
-    fcfg[_filter.F_STATIC_V] = cfg.static_speed_threshold
-    fcfg[_filter.F_GNSS_FRAC] = cfg.gnss_error_fraction
-    fcfg[_filter.F_GNSS_WHITE] = max(1.0 - cfg.gnss_error_fraction, _align.GNSS_WHITE_FLOOR)
-    icfg = np.zeros(_filter.N_ICFG, dtype=np.int64)
-    icfg[_filter.I_COV_EVERY], icfg[_filter.I_NHC_EVERY] = cov_every, nhc_every
-    icfg[_filter.I_ZUPT_EVERY] = zupt_every
-    icfg[_filter.I_WHEEL_MODE] = WHEEL_CONFIGS.index(cfg.wheel_config)
-    icfg[_filter.I_NHC], icfg[_filter.I_ZUPT] = int(cfg.nhc), int(cfg.zupt)
-    icfg[_filter.I_GVEL] = int(use_v)
-    icfg[_filter.I_PENDING], icfg[_filter.I_EARTH] = int(init.pending), int(cfg.earth_rotation)
-    icfg[_filter.I_G0] = lay.g0
-    from scipy.stats import chi2
-
-    thr = np.array([0.0] + [float(chi2.ppf(1.0 - cfg.gating_alpha, m)) for m in range(1, 9)])
+    omega = earth.earth_rate_ecef()[2] if cfg.earth_rotation else 0.0
+    rc = _p.RunContext(cfg, lay, t, k0, 0.5 * tau, rate, init.pending, omega, gdata, wdata,
+                       lev_g, lev_w, lev_nhc, wheelbase, track)
+    plan = _plan(registry.units(), rc, t.size - k0)
     pos, v, q = init.pos.copy(), init.v.copy(), np.array(init.q, dtype=np.float64)
     sens = np.zeros(lay.n - 9)
     P = np.ascontiguousarray(init.P, dtype=np.float64)
-    out = _filter.run(t, dth, dvl, k0, pos, v, q, sens, P, lay.aidx, lay.aax, lay.gidx,
-                      lay.gax, lay.dec, lay.skind, lay.sax, lay.sa0, lay.sg0, lay.qs, lay.qa,
-                      lay.qg, lay.wst, g_t, g_lla, g_var, g_v, g_vvar, int(has_v), g_start,
-                      wt, wdt, wspd, wsteer, wmask, w_start, static, lev_g, lev_w, lev_nhc,
-                      fcfg, icfg, thr, out_k, n_log)
-    return build_result(out, lay, cfg, Tb, init, detector, notes)
+    with _p.quiet_first_class():
+        out = _filter.run(t, dth, dvl, k0, pos, v, q, sens, P, pack_layout(lay),
+                          np.array(lay.dec), np.array(lay.qs), np.array(lay.qa),
+                          np.array(lay.qg), static, plan.units, plan.inits, plan.tables,
+                          plan.params, plan.sched, plan.order, plan.thr, cov_every,
+                          init.pending, cfg.earth_rotation, omega, cfg.static_speed_threshold,
+                          out_k, plan.n_log)
+    if out[-1] >= 0:
+        name, mr = plan.kinds[out[-1]][0], int(plan.sched[out[-1], _filter.S_MAX_ROWS])
+        raise InputError(f"measurement unit {name!r}: predict returned more rows than its "
+                         f"max_rows ({mr})")
+    return build_result(out[:-1], lay, cfg, Tb, init, detector, notes, plan.kinds)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """The registered units of one run, as the compiled loop takes them."""
+
+    kinds: tuple[tuple[str, int], ...]
+    units: tuple[Any, ...]
+    inits: tuple[Any, ...]
+    tables: tuple[np.ndarray, ...]
+    params: tuple[np.ndarray, ...]
+    sched: np.ndarray
+    order: np.ndarray
+    thr: np.ndarray
+    n_log: int
+
+
+def _plan(units: Sequence[_p.MeasurementUnit], rc: _p.RunContext, n_steps: int) -> _Plan:
+    """Prepare every unit for the run: schedule rows, tables, parameters, gate thresholds."""
+    nu = len(units)
+    pad = _p.MAX_UNITS - nu
+    empty = np.zeros((0, 1))
+    sched = np.zeros((nu, _filter.N_SCHED), dtype=np.int64)
+    tables: list[np.ndarray] = []
+    params: list[np.ndarray] = []
+    n_log = 8
+    for i, u in enumerate(units):
+        d = u.prepare(rc)
+        if d is not None and not isinstance(d, _p.UnitData):
+            raise InputError(f"measurement unit {u.name!r}: prepare returned "
+                             f"{type(d).__name__}, expected UnitData or None")
+        by_table = u.schedule.by == "table"
+        if d is not None and by_table and d.table is None:
+            raise InputError(f"measurement unit {u.name!r}: UnitData.table is required for "
+                             f"Schedule(by='table')")
+        tab = empty if d is None or d.table is None else d.table
+        tables.append(tab)
+        params.append(np.zeros(1) if d is None else d.params)
+        if d is None:
+            continue
+        row = sched[i]
+        row[_filter.S_ACTIVE] = 1
+        row[_filter.S_BY_EPOCHS] = 0 if by_table else 1
+        row[_filter.S_EVERY] = d.every
+        row[_filter.S_WHEN] = ("always", "static", "moving").index(u.schedule.when)
+        row[_filter.S_START] = ((d.start if d.start is not None
+                                 else _p.first_row(tab[:, 0], rc)) if by_table else 0)
+        row[_filter.S_HEADING] = int(u.schedule.needs_heading)
+        row[_filter.S_INIT] = int(u.init is not None)
+        row[_filter.S_INTERVAL] = int(u.schedule.consumes_interval)
+        row[_filter.S_WINDOW] = int(u.schedule.consumes_window)
+        row[_filter.S_MAX_ROWS] = u.max_rows
+        n_log += tab.shape[0] if by_table else n_steps // d.every + 1
+    mmax = max(u.max_rows for u in units)
+    thr = np.zeros((nu, mmax + 1))
+    for i, u in enumerate(units):
+        alpha = rc.config.gating_alpha if u.gating_alpha is None else u.gating_alpha
+        thr[i] = gate_thresholds(alpha, mmax)
+    order = np.array(sorted(range(nu), key=lambda i: (units[i].order, i)), dtype=np.int64)
+    return _Plan(tuple((u.name, u.dof) for u in units),
+                 tuple(u.predict for u in units) + (_filter.noop_predict,) * pad,
+                 tuple(u.init or _filter.noop_init for u in units) + (_filter.noop_init,) * pad,
+                 tuple(tables) + (empty,) * pad, tuple(params) + (np.zeros(1),) * pad,
+                 sched, order, thr, n_log)

@@ -1,11 +1,31 @@
 """Compiled loop of the navigation filter (private; the model is documented in :mod:`.ekf`).
 
-:func:`run` is the whole filter over the IMU epochs, one numba function (``cache=True``):
-corrected-increment mechanization (:func:`imunoise.nav.mechanization.mech_step`), covariance steps
-(:mod:`._dynamics`), the measurement updates (:mod:`._meas`) with closed-loop resets, the
-heading reset from the GNSS course, and the decimated output. With GNSS position-error states
-(``icfg[I_G0] >= 0``: the last three states) their driving PSD follows the σ of the most recent
-fix (``qs = −2 dec · fraction · σ²``) and they are discretised exactly (``propagate_gm``).
+:func:`run` is the filter over the IMU epochs, one numba function (``cache=True``) holding only
+what must be compiled per IMU epoch: the corrected-increment mechanization
+(:func:`imunoise.nav.mechanization.mech_step`), the covariance steps (:mod:`.dynamics`; with
+GNSS position-error states their driving PSD follows the latest fix and they are discretised
+exactly, ``propagate_gm``), the epoch context the measurement units read (interval sums of
+C_bn v and ω̂_eb, the static window, ω_ie; slots of
+:mod:`imunoise.nav.measurements.protocol`), the scheduling of the units, the gated Joseph
+update with the closed-loop reset, and the decimated output.
+
+The measurements are not here: they are the registered units of
+:mod:`imunoise.nav.measurements`, passed in as a tuple of first-class functions (all compiled
+with :data:`~imunoise.nav.measurements.protocol.PREDICT_SIG`) with a tuple of data tables and
+one of parameter vectors, and called by index (``units[u](...)``). The loop is typed on the
+signature only, so a unit registered later runs without recompiling it. The tuples always
+have :data:`~imunoise.nav.measurements.protocol.MAX_UNITS` entries (padded with
+:func:`noop_predict` / :func:`noop_init`): one compiled loop whatever the number of kinds.
+
+Scheduling (``sched`` rows, columns ``S_*``): a table unit is due at the epoch nearest to each
+time stamp of its table (``t_row ≤ t_k + Δt/2``; more rows within the interval are counted as
+skipped), an epoch unit every ``S_EVERY`` epochs (always / static / moving). The covariance is
+propagated every ``cov_every`` epochs and before any due unit. Due units run in ``order``.
+While the heading is unknown (``pending``) units that need it are not called: the first one
+with an ``init`` hook (the GNSS position unit's GNSS-course heading initialisation) may end
+that state, which consumes that epoch's heading-dependent samples; otherwise they are counted
+as skipped. An initialisation step, not a measurement update: it is a hook of the unit whose
+samples it uses rather than code of the loop.
 """
 
 from __future__ import annotations
@@ -16,7 +36,6 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from imunoise.nav.filter import kernels as _meas
 from imunoise.nav.filter.dynamics import (
     S_ACCEPTED,
     S_NUMERICAL,
@@ -26,40 +45,54 @@ from imunoise.nav.filter.dynamics import (
     nav_block,
     propagate_gm,
 )
+from imunoise.nav.filter.kernels import earth_terms, inject, quat_to_dcm
+from imunoise.nav.measurements import protocol as _p
+from imunoise.nav.measurements.layout import (
+    LAY_G0,
+    LAY_SA0,
+    LAY_SG0,
+    accel_states,
+    gyro_states,
+    sensor_kinds,
+)
 from imunoise.nav.mechanization import mech_step
 
-__all__ = ["N_FCFG", "N_ICFG", "N_KINDS", "S_ACCEPTED", "S_NUMERICAL", "S_REJECTED", "run"]
+__all__ = ["N_SCHED", "S_ACCEPTED", "S_NUMERICAL", "S_REJECTED", "WHEN_ALWAYS", "WHEN_MOVING",
+           "WHEN_STATIC", "noop_init", "noop_predict", "run"]
 
-# float configuration slots (fcfg)
-F_WHEEL_SIG, F_NHC_SY, F_NHC_SZ, F_ZUPT_SIG, F_ZARU_SIG = 0, 1, 2, 3, 4
-F_WHEELBASE, F_TRACK, F_HEAD_VMIN, F_HEAD_MARGIN, F_OMEGA, F_STEER_VMIN = 5, 6, 7, 8, 9, 10
-F_STATIC_V = 11
-F_GNSS_FRAC, F_GNSS_WHITE = 12, 13  # correlated fraction of the fix variance; white fraction in R
-N_FCFG = 14
-# integer configuration slots (icfg)
-I_COV_EVERY, I_NHC_EVERY, I_ZUPT_EVERY, I_WHEEL_MODE, I_NHC, I_ZUPT = 0, 1, 2, 3, 4, 5
-I_GVEL, I_PENDING, I_EARTH = 6, 7, 8
-I_G0 = 9  # first GNSS position-error state (−1: none)
-N_ICFG = 10
-# wheel modes
-W_NONE, W_REAR, W_FOUR, W_FOUR_STEER = 0, 1, 2, 3
-# measurement kinds (update log)
-K_GNSS_POS, K_GNSS_VEL, K_WHEELS, K_NHC, K_ZUPT, K_ZARU = 0, 1, 2, 3, 4, 5
-N_KINDS = 6
+# schedule columns (one row per unit)
+S_ACTIVE, S_BY_EPOCHS, S_EVERY, S_WHEN, S_START = 0, 1, 2, 3, 4
+S_HEADING, S_INIT, S_INTERVAL, S_WINDOW, S_MAX_ROWS = 5, 6, 7, 8, 9
+N_SCHED = 10
+WHEN_ALWAYS, WHEN_STATIC, WHEN_MOVING = 0, 1, 2
 
 
-# --------------------------------------------------------------------------- the loop
+@njit(_p.PREDICT_SIG, cache=True)
+def noop_predict(pos: np.ndarray, v: np.ndarray, C: np.ndarray, sens: np.ndarray,
+                 qs: np.ndarray, ctx: np.ndarray, lay: np.ndarray, par: np.ndarray,
+                 data: np.ndarray, j: int, zhat: np.ndarray, r: np.ndarray, H: np.ndarray,
+                 R: np.ndarray) -> int:  # pragma: no cover - compiled
+    """Padding of the unit tuple (never scheduled)."""
+    return _p.NO_UPDATE
+
+
+@njit(_p.INIT_SIG, cache=True)
+def noop_init(pos: np.ndarray, v: np.ndarray, q: np.ndarray, C: np.ndarray, sens: np.ndarray,
+              qs: np.ndarray, P: np.ndarray, ctx: np.ndarray, lay: np.ndarray,
+              par: np.ndarray, data: np.ndarray, j: int) -> int:  # pragma: no cover - compiled
+    """The init hook of units without one (never called: S_INIT = 0)."""
+    return 0
 
 
 @njit(cache=True)
 def _inject_keep_means(pos: np.ndarray, v: np.ndarray, q: np.ndarray, sens: np.ndarray,
                        dx: np.ndarray, skind: np.ndarray, sax: np.ndarray, sa0: int, sg0: int,
-                       gidx: np.ndarray, gax: np.ndarray, zacc: np.ndarray, zacc_t: float,
-                       acc_w: np.ndarray, span: float) -> None:  # pragma: no cover
-    """``_meas.inject``, then re-correct the open interval sums for the new gyro bias.
+                       gidx: np.ndarray, gax: np.ndarray,
+                       ctx: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``inject``, then re-correct the open interval sums for the new gyro bias.
 
-    The ZARU window sum ``zacc`` (over ``zacc_t`` s) and the wheel interval sum ``acc_w`` (over
-    ``span`` s) hold gyro increments corrected with the bias estimate of their time; an update
+    The static-window sum ``CTX_ZW`` (over ``CTX_ZT`` s) and the interval sum ``CTX_IW`` (since
+    ``CTX_IT0``) hold gyro increments corrected with the bias estimate of their time; an update
     that moves the total gyro bias by Δb must move them by −Δb·duration, or the next ZARU /
     wheel residual "confirms" the bias of the previous update (a wheel update at standstill
     then locks a wrong bias and every later ZARU is rejected). Scale-factor changes (ins21)
@@ -68,12 +101,14 @@ def _inject_keep_means(pos: np.ndarray, v: np.ndarray, q: np.ndarray, sens: np.n
     b0 = np.zeros(3)
     for j in range(gidx.shape[0]):
         b0[gax[j]] += sens[gidx[j] - 9]
-    _meas.inject(pos, v, q, sens, dx, skind, sax, sa0, sg0)
+    inject(pos, v, q, sens, dx, skind, sax, sa0, sg0)
     for j in range(gidx.shape[0]):
         b0[gax[j]] -= sens[gidx[j] - 9]
+    zt = ctx[_p.CTX_ZT]
+    span = ctx[_p.CTX_T] - ctx[_p.CTX_IT0]
     for i in range(3):  # b0 now holds −Δb
-        zacc[i] += b0[i] * zacc_t
-        acc_w[i] += b0[i] * span
+        ctx[_p.CTX_ZW + i] += b0[i] * zt
+        ctx[_p.CTX_IW + i] += b0[i] * span
 
 
 @njit(cache=True)
@@ -112,45 +147,65 @@ def _record(io: int, tk: float, pos: np.ndarray, v: np.ndarray, q: np.ndarray,
 
 
 @njit(cache=True)
-def _wrap(a: float) -> float:  # pragma: no cover - compiled
-    return math.pi - (math.pi - a) % (2.0 * math.pi)
-
-
-@njit(cache=True)
-def _rotate_yaw(P: np.ndarray, v: np.ndarray, q: np.ndarray,
-                d: float) -> None:  # pragma: no cover - compiled
-    """Turn attitude and velocity by d (rad) about Down; rotate the v and ψ blocks of P."""
-    c, s = math.cos(d), math.sin(d)
-    _meas.qmul_left(math.cos(0.5 * d), 0.0, 0.0, math.sin(0.5 * d), q)
-    v0, v1 = v[0], v[1]
-    v[0], v[1] = c * v0 - s * v1, s * v0 + c * v1
-    n = P.shape[0]
-    for b in (3, 6):
-        for j in range(n):
-            a0, a1 = P[b, j], P[b + 1, j]
-            P[b, j], P[b + 1, j] = c * a0 - s * a1, s * a0 + c * a1
-        for i in range(n):
-            a0, a1 = P[i, b], P[i, b + 1]
-            P[i, b], P[i, b + 1] = c * a0 - s * a1, s * a0 + c * a1
-
-
-@njit(cache=True)
 def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarray,
-        v: np.ndarray, q: np.ndarray, sens: np.ndarray, P: np.ndarray, aidx: np.ndarray,
-        aax: np.ndarray, gidx: np.ndarray, gax: np.ndarray, dec: np.ndarray,
-        skind: np.ndarray, sax: np.ndarray, sa0: int, sg0: int, qs: np.ndarray,
-        qa: np.ndarray, qg: np.ndarray, wst: np.ndarray, g_t: np.ndarray, g_lla: np.ndarray,
-        g_var: np.ndarray, g_v: np.ndarray, g_vvar: np.ndarray, g_hasv: int, g_start: int,
-        w_t: np.ndarray, w_dt: np.ndarray, w_spd: np.ndarray, w_steer: np.ndarray,
-        w_used: np.ndarray, w_start: int, static: np.ndarray, lev_g: np.ndarray,
-        lev_w: np.ndarray, lev_nhc: np.ndarray, fcfg: np.ndarray, icfg: np.ndarray,
-        chi2: np.ndarray, out_k: np.ndarray, n_log: int) -> tuple[Any, ...]:  # pragma: no cover
-    """The filter loop (see :mod:`imunoise.nav.filter.ekf`); the nominal and P are updated in
-    place."""
+        v: np.ndarray, q: np.ndarray, sens: np.ndarray, P: np.ndarray, lay: np.ndarray,
+        dec: np.ndarray, qs: np.ndarray, qa: np.ndarray, qg: np.ndarray, static: np.ndarray,
+        units: Any, inits: Any, tables: Any, params: Any, sched: np.ndarray,
+        order: np.ndarray, thr: np.ndarray, cov_every: int, pending: bool, earth: bool,
+        omega: float, static_v: float, out_k: np.ndarray,
+        n_log: int) -> tuple[Any, ...]:  # pragma: no cover - compiled
+    """The filter loop (module docstring and :mod:`imunoise.nav.filter.ekf`).
+
+    Parameters
+    ----------
+    t : (N,) s
+        IMU epochs; ``dth``/``dvl`` (N, 3) the raw increments (rad, m/s, body FRD).
+    k0 : int
+        Initial epoch; ``pos``, ``v``, ``q``, ``sens`` (nominal) and ``P`` (n, n) are its
+        state, updated in place.
+    lay : int64
+        Packed layout (:func:`imunoise.nav.measurements.layout.pack_layout`).
+    dec, qs : (n − 9,)
+        −1/τ (1/s) and driving PSD of the sensor states.
+    qa, qg : (3,)
+        Accel (m²/s³) and gyro (rad²/s) white-noise PSDs.
+    static : (N,) int8
+        Static detector flag.
+    units, inits, tables, params : tuples of MAX_UNITS
+        The units' predict functions, init hooks, data tables and parameter vectors.
+    sched : (U, N_SCHED) int64
+        Schedule of the U registered units (columns ``S_*``); ``order`` (U,) their order.
+    thr : (U, m_max + 1)
+        χ² gate thresholds per unit and row count.
+    cov_every : int
+        IMU epochs per covariance step.
+    pending : bool
+        Heading unknown at the start.
+    earth : bool
+        Earth rotation in the mechanization; ``omega`` the Earth rate used (rad/s).
+    static_v : float
+        Static speed threshold, m/s (the nominal must also be this slow, plus 3σ_v).
+    out_k : (N_out,) int64
+        Output epochs; ``n_log`` the capacity of the update log.
+
+    Returns
+    -------
+    tuple
+        Output arrays (time, nominal, sensor states, diag P, 3 × 3 blocks, bias variances,
+        flags), the update log (time, kind, NIS, rows, status), skipped counts per unit, the
+        heading time (NaN: none) and the index of a unit that returned more rows than its
+        ``max_rows`` (−1: none; the loop stops there).
+    """
     n = P.shape[0]
     ns = n - 9
     N = t.shape[0]
     no = out_k.shape[0]
+    nu = sched.shape[0]
+    mmax = thr.shape[1] - 1
+    aidx, aax = accel_states(lay)
+    gidx, gax = gyro_states(lay)
+    skind, sax = sensor_kinds(lay)
+    sa0, sg0, g0 = lay[LAY_SA0], lay[LAY_SG0], lay[LAY_G0]
     out_t = np.empty(no)
     out_nav = np.empty((no, 10))
     out_sens = np.empty((no, ns))
@@ -164,8 +219,9 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
     log_dof = np.empty(n_log, dtype=np.int8)
     log_st = np.empty(n_log, dtype=np.int8)
     nlog = 0
-    skipped = np.zeros(N_KINDS, dtype=np.int64)
+    skipped = np.zeros(nu, dtype=np.int64)
     t_heading = math.nan
+    bad = -1  # a unit that returned more rows than its max_rows
     # work arrays
     C = np.empty((3, 3))
     F9 = np.empty((9, 9))
@@ -175,17 +231,16 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
     T = np.empty((n, n))
     Qvv = np.empty((3, 3))
     Qpp = np.empty((3, 3))
-    H = np.zeros((4, n))
-    z = np.zeros(4)
-    r = np.zeros(4)
-    Rd = np.zeros(4)
+    H = np.zeros((mmax, n))
+    zhat = np.zeros(mmax)
+    r = np.zeros(mmax)
+    Rd = np.zeros(mmax)
     dx = np.zeros(n)
-    PHt = np.zeros((n, 4))
-    S = np.zeros((4, 4))
-    Lc = np.zeros((4, 4))
-    K = np.zeros((n, 4))
+    PHt = np.zeros((n, mmax))
+    S = np.zeros((mmax, mmax))
+    Lc = np.zeros((mmax, mmax))
+    K = np.zeros((n, mmax))
     A = np.empty((n, n))
-    D = np.zeros((3, n))
     zero3 = np.zeros(3)
     prev_dth = np.zeros(3)
     prev_dv = np.zeros(3)
@@ -197,41 +252,48 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
     cov_dv = np.zeros(3)
     f_m = np.zeros(3)
     w_m = np.zeros(3)
-    acc_cv = np.zeros(3)
-    acc_w = np.zeros(3)
     cv_prev = np.zeros(3)
     cv = np.zeros(3)
-    zacc = np.zeros(3)
     w_ib = np.zeros(3)
-    w_eb = np.zeros(3)
     w_ie = np.zeros(3)
     dW = np.zeros(3)
-    u = np.zeros(3)
-    wm = np.zeros(3)
-    cvm = np.zeros(3)
+    ctx = np.zeros(_p.N_CTX)
     cov_dt = 0.0
     cov_count = 0
-    zacc_t = 0.0
-    W = fcfg[F_OMEGA]
-    earth = icfg[I_EARTH] != 0
-    pending = icfg[I_PENDING] != 0
-    wmode = icfg[I_WHEEL_MODE]
-    g0 = icfg[I_G0]
+    W = omega
+    ctx[_p.CTX_OMEGA] = W
     n_ex = 3 if g0 >= 0 else 0
-    qsl = qs.copy()  # the GNSS error states' entries follow the latest fix
+    qsl = qs.copy()  # units may adapt the PSD of their states (the GNSS errors: latest fix)
     phd = np.empty(ns)
     qdd = np.empty(ns)
-    g_white = fcfg[F_GNSS_WHITE] if g0 >= 0 else 1.0
-    n_g, n_w = g_t.shape[0], w_t.shape[0]
-    ig, iw, io = g_start, w_start, 0
-    acc_t0 = t[k0]
-    _meas.quat_to_dcm(q, C)
+    # schedule state: kind (0 inactive, 1 table, 2 epochs), the next row and its time stamp of
+    # every table unit, the epochs left until the next call of every epoch unit
+    due = np.zeros(nu, dtype=np.bool_)
+    kind = np.zeros(nu, dtype=np.int64)
+    ptr = np.zeros(nu, dtype=np.int64)
+    next_t = np.full(nu, np.inf)
+    left = np.zeros(nu, dtype=np.int64)
+    for u in range(nu):
+        if sched[u, S_ACTIVE] == 0:
+            continue
+        if sched[u, S_BY_EPOCHS] == 0:
+            kind[u] = 1
+            tab = tables[u]
+            ptr[u] = sched[u, S_START]
+            if ptr[u] < tab.shape[0]:
+                next_t[u] = tab[ptr[u], 0]
+        else:
+            kind[u] = 2
+            left[u] = sched[u, S_EVERY]
+    ctx[_p.CTX_IT0] = t[k0]
+    quat_to_dcm(q, C)
     for i in range(3):
         cv_prev[i] = C[0, i] * v[0] + C[1, i] * v[1] + C[2, i] * v[2]
     if pending:
         for j in range(n):
             P[8, j] = 0.0
             P[j, 8] = 0.0
+    io = 0
     if no > 0 and out_k[0] == k0:
         _record(0, t[k0], pos, v, q, sens, P, aidx, aax, gidx, gax, g0, 0 if pending else 1,
                 out_t, out_nav, out_sens, out_pd, out_blk, out_bvar, out_flag)
@@ -261,41 +323,55 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
         for j in range(ns):
             if dec[j] != 0.0:
                 sens[j] *= math.exp(dec[j] * dt)
-        # ---- accumulators (covariance step, wheel interval means, ZARU window)
+        # ---- accumulators (covariance step) and the epoch context of the units
         cov_dt += dt
         cov_count += 1
         for i in range(3):
             cov_dth[i] += dth_c[i]
             cov_dv[i] += dv_c[i]
             w_ib[i] = dth_c[i] / dt
-        _meas.quat_to_dcm(q, C)
-        _meas.earth_terms(pos[0], pos[2], W, w_ie, dW)
+        quat_to_dcm(q, C)
+        earth_terms(pos[0], pos[2], W, w_ie, dW)
         for i in range(3):
             cv[i] = C[0, i] * v[0] + C[1, i] * v[1] + C[2, i] * v[2]
-            acc_cv[i] += 0.5 * dt * (cv_prev[i] + cv[i])
+            ctx[_p.CTX_ICV + i] += 0.5 * dt * (cv_prev[i] + cv[i])
             cie = C[0, i] * w_ie[0] + C[1, i] * w_ie[1] + C[2, i] * w_ie[2]
-            acc_w[i] += dth_c[i] - dt * cie
-            w_eb[i] = w_ib[i] - cie
+            ctx[_p.CTX_IW + i] += dth_c[i] - dt * cie
+            ctx[_p.CTX_WIB + i] = w_ib[i]
+            ctx[_p.CTX_WIE + i] = w_ie[i]
+            ctx[_p.CTX_DW + i] = dW[i]
         # static: the detector's flag, and the nominal speed consistent with standstill
         # (|v̂| ≤ threshold + 3σ_v; an IMU-only detector cannot tell constant velocity)
         st = static[k] != 0
         if st:
             sv = math.sqrt(max(P[3, 3] + P[4, 4] + P[5, 5], 0.0))
             speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-            st = speed <= fcfg[F_STATIC_V] + 3.0 * sv
+            st = speed <= static_v + 3.0 * sv
         if st:
             for i in range(3):
-                zacc[i] += dth_c[i]
-            zacc_t += dt
+                ctx[_p.CTX_ZW + i] += dth_c[i]
+            ctx[_p.CTX_ZT] += dt
         else:
-            zacc[:] = 0.0
-            zacc_t = 0.0
+            for i in range(3):
+                ctx[_p.CTX_ZW + i] = 0.0
+            ctx[_p.CTX_ZT] = 0.0
+        ctx[_p.CTX_T], ctx[_p.CTX_DT], ctx[_p.CTX_HALF] = tk, dt, half
+        ctx[_p.CTX_STATIC] = 1.0 if st else 0.0
         # ---- what is due at this epoch
-        g_due = ig < n_g and g_t[ig] <= tk + half
-        w_due = iw < n_w and w_t[iw] <= tk + half
-        nhc_due = icfg[I_NHC] != 0 and not st and (k - k0) % icfg[I_NHC_EVERY] == 0
-        zupt_due = icfg[I_ZUPT] != 0 and st and (k - k0) % icfg[I_ZUPT_EVERY] == 0
-        if cov_count >= icfg[I_COV_EVERY] or g_due or w_due or nhc_due or zupt_due:
+        any_due = False
+        for u in range(nu):
+            d = False
+            if kind[u] == 1:  # a table: its next time stamp within half an interval
+                d = next_t[u] <= tk + half
+            elif kind[u] == 2:  # every S_EVERY epochs ((k − k0) % every == 0), if static/moving
+                left[u] -= 1
+                if left[u] == 0:
+                    left[u] = sched[u, S_EVERY]
+                    wh = sched[u, S_WHEN]
+                    d = wh == WHEN_ALWAYS or (wh == WHEN_STATIC) == st
+            due[u] = d
+            any_due = any_due or d
+        if cov_count >= cov_every or any_due:
             for i in range(3):
                 f_m[i] = cov_dv[i] / cov_dt
                 w_m[i] = cov_dth[i] / cov_dt
@@ -319,213 +395,59 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
             cov_count = 0
             cov_dth[:] = 0.0
             cov_dv[:] = 0.0
-        # ---- wheel speeds: mean over (t_j − Δt_j, t_j]
-        if w_due:
-            j = iw
-            if acc_t0 > w_t[j] - w_dt[j] + half or wmode == W_NONE:
-                skipped[K_WHEELS] += 1
+        # ---- the due units, in order
+        heading_now = False
+        for oi in range(nu):
+            u = order[oi]
+            if not due[u]:
+                continue
+            j = ptr[u] if kind[u] == 1 else -1
+            if sched[u, S_HEADING] != 0 and (pending or heading_now):
+                if pending and sched[u, S_INIT] != 0:
+                    if inits[u](pos, v, q, C, sens, qsl, P, ctx, lay, params[u], tables[u],
+                                j) != 0:
+                        pending = False
+                        heading_now = True  # this epoch's heading-dependent samples used
+                        t_heading = tk
+                if not heading_now:
+                    skipped[u] += 1
             else:
-                span = tk - acc_t0
-                for i in range(3):
-                    cvm[i] = acc_cv[i] / span
-                    wm[i] = acc_w[i] / span
-                th = 0.0
-                if wmode == W_FOUR_STEER:
-                    th = w_steer[j]
-                elif wmode == W_FOUR:
-                    rb0 = 0.5 * (lev_w[2, 0] + lev_w[3, 0])
-                    rb1 = 0.5 * (lev_w[2, 1] + lev_w[3, 1])
-                    rb2 = 0.5 * (lev_w[2, 2] + lev_w[3, 2])
-                    vb = cvm[0] + wm[1] * rb2 - wm[2] * rb1
-                    if abs(vb) > fcfg[F_STEER_VMIN]:
-                        th = math.atan(fcfg[F_WHEELBASE] * (-wm[2]) / vb)
-                    _ = rb0
-                thl, thr = _meas.ackermann(th, fcfg[F_WHEELBASE], fcfg[F_TRACK])
-                m = 0
-                for wi in range(4):
-                    if w_used[wi] == 0:
-                        continue
-                    if wi == 0:
-                        u[0], u[1], u[2] = math.cos(thl), -math.sin(thl), 0.0
-                    elif wi == 1:
-                        u[0], u[1], u[2] = math.cos(thr), -math.sin(thr), 0.0
-                    else:
-                        u[0], u[1], u[2] = 1.0, 0.0, 0.0
-                    ei = wst[wi]
-                    eps = sens[ei - 9] if ei >= 0 else 0.0
-                    zp = _meas.wheel_row(pos, v, C, w_ib, wm, cvm, lev_w[wi], u, W, gidx, gax,
-                                         sg0, ei, eps, H, m, D)
-                    r[m] = zp - w_spd[j, wi]
-                    Rd[m] = fcfg[F_WHEEL_SIG] ** 2
-                    m += 1
-                nis, stt = kf_update(P, H, r, Rd, m, chi2[m], dx, PHt, S, Lc, K, A)
-                if stt == S_ACCEPTED:
-                    _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
-                                       zacc, zacc_t, acc_w, tk - acc_t0)
-                    _meas.quat_to_dcm(q, C)
-                if nlog < n_log:
-                    log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_WHEELS, nis
-                    log_dof[nlog], log_st[nlog] = m, stt
-                    nlog += 1
-            iw += 1
-            while iw < n_w and w_t[iw] <= tk + half:  # faster than the IMU: not usable
-                skipped[K_WHEELS] += 1
-                iw += 1
-            acc_cv[:] = 0.0
-            acc_w[:] = 0.0
-            acc_t0 = tk
-        # ---- non-holonomic constraint at the chosen vehicle point
-        if nhc_due:
-            for i in range(3):
-                cvm[i] = C[0, i] * v[0] + C[1, i] * v[1] + C[2, i] * v[2]
-                w_eb[i] = w_ib[i] - (C[0, i] * w_ie[0] + C[1, i] * w_ie[1] + C[2, i] * w_ie[2])
-            for m in range(2):
-                u[0], u[1], u[2] = 0.0, 1.0 - m, float(m)
-                zp = _meas.wheel_row(pos, v, C, w_ib, w_eb, cvm, lev_nhc, u, W, gidx, gax, sg0,
-                                     -1, 0.0, H, m, D)
-                r[m] = zp
-                Rd[m] = fcfg[F_NHC_SY] ** 2 if m == 0 else fcfg[F_NHC_SZ] ** 2
-            nis, stt = kf_update(P, H, r, Rd, 2, chi2[2], dx, PHt, S, Lc, K, A)
-            if stt == S_ACCEPTED:
-                _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
-                                   zacc, zacc_t, acc_w, tk - acc_t0)
-                _meas.quat_to_dcm(q, C)
-            if nlog < n_log:
-                log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_NHC, nis
-                log_dof[nlog], log_st[nlog] = 2, stt
-                nlog += 1
-        # ---- ZUPT and ZARU when static
-        if zupt_due:
-            _meas.zupt(v, z, H)
-            for i in range(3):
-                r[i] = z[i]
-                Rd[i] = fcfg[F_ZUPT_SIG] ** 2
-            nis, stt = kf_update(P, H, r, Rd, 3, chi2[3], dx, PHt, S, Lc, K, A)
-            if stt == S_ACCEPTED:
-                _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
-                                   zacc, zacc_t, acc_w, tk - acc_t0)
-                _meas.quat_to_dcm(q, C)
-            if nlog < n_log:
-                log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_ZUPT, nis
-                log_dof[nlog], log_st[nlog] = 3, stt
-                nlog += 1
-            if zacc_t > 0.0:
-                for i in range(3):
-                    wm[i] = zacc[i] / zacc_t
-                _meas.zaru(pos, C, wm, W, gidx, gax, sg0, z, H, D)
-                for i in range(3):
-                    r[i] = z[i]
-                    Rd[i] = qg[i] / zacc_t + fcfg[F_ZARU_SIG] ** 2
-                nis, stt = kf_update(P, H, r, Rd, 3, chi2[3], dx, PHt, S, Lc, K, A)
-                if stt == S_ACCEPTED:
-                    _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
-                                       zacc, zacc_t, acc_w, tk - acc_t0)
-                    _meas.quat_to_dcm(q, C)
-                if nlog < n_log:
-                    log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_ZARU, nis
-                    log_dof[nlog], log_st[nlog] = 3, stt
-                    nlog += 1
-            zacc[:] = 0.0
-            zacc_t = 0.0
-        # ---- GNSS position (and velocity) of the antenna
-        if g_due:
-            j = ig
-            if pending:
-                gh = math.hypot(g_v[j, 0], g_v[j, 1])
-                ok = g_hasv != 0 and not st and gh >= fcfg[F_HEAD_VMIN]
-                if ok:
-                    for i in range(3):
-                        w_eb[i] = w_ib[i] - (C[0, i] * w_ie[0] + C[1, i] * w_ie[1]
-                                             + C[2, i] * w_ie[2])
-                    a0 = w_eb[1] * lev_g[2] - w_eb[2] * lev_g[1]
-                    a1 = w_eb[2] * lev_g[0] - w_eb[0] * lev_g[2]
-                    a2 = w_eb[0] * lev_g[1] - w_eb[1] * lev_g[0]
-                    van = v[0] + C[0, 0] * a0 + C[0, 1] * a1 + C[0, 2] * a2
-                    vae = v[1] + C[1, 0] * a0 + C[1, 1] * a1 + C[1, 2] * a2
-                    ok = math.hypot(van, vae) > 0.3 * fcfg[F_HEAD_VMIN]
-                if ok:
-                    d = _wrap(math.atan2(g_v[j, 1], g_v[j, 0]) - math.atan2(vae, van))
-                    _rotate_yaw(P, v, q, d)
-                    _meas.quat_to_dcm(q, C)
-                    # position and velocity from the fix (lever arm with the new attitude)
-                    rmh, rnh = _meas.radii_h(g_lla[j, 0], g_lla[j, 2])
-                    for i in range(3):
-                        z[i] = C[i, 0] * lev_g[0] + C[i, 1] * lev_g[1] + C[i, 2] * lev_g[2]
-                        if g0 >= 0:  # the fix minus the receiver-error estimate
-                            z[i] += sens[g0 - 9 + i]
-                    pos[0] = g_lla[j, 0] - z[0] / rmh
-                    pos[1] = g_lla[j, 1] - z[1] / (rnh * math.cos(g_lla[j, 0]))
-                    pos[2] = g_lla[j, 2] + z[2]
-                    for i in range(3):
-                        v[i] = g_v[j, i] - (C[i, 0] * a0 + C[i, 1] * a1 + C[i, 2] * a2)
-                    for i in (0, 1, 2, 3, 4, 5, 8):
-                        for jj in range(n):
-                            P[i, jj] = 0.0
-                            P[jj, i] = 0.0
-                    for i in range(3):
-                        P[i, i] = g_var[j, i]
-                        P[3 + i, 3 + i] = g_vvar[j, i]
-                    if g0 >= 0:
-                        # δr = −δe_g + white: P_r· = −P_g·, P_rr = P_gg + white part of R
-                        for i in range(3):
-                            for jj in range(3, n):
-                                P[i, jj] = -P[g0 + i, jj]
-                                P[jj, i] = P[i, jj]
-                        for i in range(3):
-                            for jj in range(3):
-                                P[i, jj] = P[g0 + i, g0 + jj]
-                            P[i, i] += g_white * g_var[j, i]
-                    sv2 = 0.5 * (g_vvar[j, 0] + g_vvar[j, 1])
-                    P[8, 8] = sv2 / (gh * gh) + fcfg[F_HEAD_MARGIN] ** 2
-                    pending = False
-                    t_heading = tk
-                else:
-                    skipped[K_GNSS_POS] += 1
-                    if g_hasv != 0 and icfg[I_GVEL] != 0:
-                        skipped[K_GNSS_VEL] += 1
-            else:
-                _meas.gnss_pos(pos, C, lev_g, sens, g0, z, H)
-                rmh, rnh = _meas.radii_h(pos[0], pos[2])
-                cl = math.cos(pos[0])
-                dtg = g_t[j] - tk  # extrapolate the prediction to the fix time
-                z[0] += v[0] * dtg / rmh
-                z[1] += v[1] * dtg / (rnh * cl)
-                z[2] -= v[2] * dtg
-                r[0] = (z[0] - g_lla[j, 0]) * rmh
-                r[1] = _wrap(z[1] - g_lla[j, 1]) * rnh * cl
-                r[2] = -(z[2] - g_lla[j, 2])
-                for i in range(3):
-                    Rd[i] = g_white * g_var[j, i]
-                nis, stt = kf_update(P, H, r, Rd, 3, chi2[3], dx, PHt, S, Lc, K, A)
-                if stt == S_ACCEPTED:
-                    _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
-                                       zacc, zacc_t, acc_w, tk - acc_t0)
-                    _meas.quat_to_dcm(q, C)
-                if nlog < n_log:
-                    log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_GNSS_POS, nis
-                    log_dof[nlog], log_st[nlog] = 3, stt
-                    nlog += 1
-                if g_hasv != 0 and icfg[I_GVEL] != 0:
-                    _meas.gnss_vel(pos, v, C, w_ib, lev_g, W, gidx, gax, sg0, z, H, D)
-                    for i in range(3):
-                        r[i] = z[i] - g_v[j, i]
-                        Rd[i] = g_vvar[j, i]
-                    nis, stt = kf_update(P, H, r, Rd, 3, chi2[3], dx, PHt, S, Lc, K, A)
+                m = units[u](pos, v, C, sens, qsl, ctx, lay, params[u], tables[u], j, zhat, r,
+                             H, Rd)
+                if m == _p.SKIPPED:
+                    skipped[u] += 1
+                elif m > 0:
+                    if m > sched[u, S_MAX_ROWS]:  # broke the protocol: stop, report it
+                        bad = u
+                        break
+                    nis, stt = kf_update(P, H, r, Rd, m, thr[u, m], dx, PHt, S, Lc, K, A)
                     if stt == S_ACCEPTED:
-                        _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx, gax,
-                                           zacc, zacc_t, acc_w, tk - acc_t0)
-                        _meas.quat_to_dcm(q, C)
+                        _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx,
+                                           gax, ctx)
+                        quat_to_dcm(q, C)
                     if nlog < n_log:
-                        log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, K_GNSS_VEL, nis
-                        log_dof[nlog], log_st[nlog] = 3, stt
+                        log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, u, nis
+                        log_dof[nlog], log_st[nlog] = m, stt
                         nlog += 1
-            if g0 >= 0:  # the correlated part's stationary variance: this fix's σ²
+            if j >= 0:  # next row; more rows in this interval: faster than the IMU, unusable
+                tab = tables[u]
+                jj = j + 1
+                while jj < tab.shape[0] and tab[jj, 0] <= tk + half:
+                    skipped[u] += 1
+                    jj += 1
+                ptr[u] = jj
+                next_t[u] = tab[jj, 0] if jj < tab.shape[0] else np.inf
+            if sched[u, S_INTERVAL] != 0:
                 for i in range(3):
-                    qsl[g0 - 9 + i] = -2.0 * dec[g0 - 9 + i] * fcfg[F_GNSS_FRAC] * g_var[j, i]
-            ig += 1
-            while ig < n_g and g_t[ig] <= tk + half:  # faster than the IMU: not usable
-                skipped[K_GNSS_POS] += 1
-                ig += 1
+                    ctx[_p.CTX_ICV + i] = 0.0
+                    ctx[_p.CTX_IW + i] = 0.0
+                ctx[_p.CTX_IT0] = tk
+            if sched[u, S_WINDOW] != 0:
+                for i in range(3):
+                    ctx[_p.CTX_ZW + i] = 0.0
+                ctx[_p.CTX_ZT] = 0.0
+        if bad >= 0:
+            break
         # ---- end of the epoch
         for i in range(3):
             cv_prev[i] = C[0, i] * v[0] + C[1, i] * v[1] + C[2, i] * v[2]
@@ -535,4 +457,5 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                     out_sens, out_pd, out_blk, out_bvar, out_flag)
             io += 1
     return (out_t, out_nav, out_sens, out_pd, out_blk, out_bvar, out_flag, log_t[:nlog],
-            log_kind[:nlog], log_nis[:nlog], log_dof[:nlog], log_st[:nlog], skipped, t_heading)
+            log_kind[:nlog], log_nis[:nlog], log_dof[:nlog], log_st[:nlog], skipped, t_heading,
+            bad)

@@ -1,4 +1,4 @@
-"""Result containers of the navigation filter and the NEES helper (private; see :mod:`.ekf`)."""
+"""Result containers of the navigation filter and its NEES helper (see :mod:`.ekf`)."""
 
 from __future__ import annotations
 
@@ -9,15 +9,17 @@ from typing import Any
 import numpy as np
 
 from imunoise.errors import InputError
-from imunoise.geo import attitude, earth
-from imunoise.nav.filter import loop as _filter
-from imunoise.nav.inputs import _array
+from imunoise.geo import attitude
+from imunoise.nav import evaluate as _evaluate
+from imunoise.nav.filter.dynamics import S_ACCEPTED, S_NUMERICAL, S_REJECTED
+from imunoise.nav.measurements.registry import BUILTIN
 from imunoise.serialize import jsonable
 
 __all__ = ["KINDS", "MeasurementStats", "NavResult", "build_result", "nees"]
 
-#: Measurement kinds of the update log and the statistics, in code order.
-KINDS: tuple[str, ...] = ("gnss_pos", "gnss_vel", "wheels", "nhc", "zupt", "zaru")
+#: The built-in measurement kinds, in the order of their codes in the update log (units
+#: registered with :func:`imunoise.nav.measurements.register` follow them in ``stats``).
+KINDS: tuple[str, ...] = tuple(u.name for u in BUILTIN)
 
 
 @dataclass(frozen=True)
@@ -79,10 +81,12 @@ class NavResult:
         Diagonal of P (all states, names in ``states``).
     states : tuple of str
     stats : tuple of MeasurementStats
-        One per kind of :data:`KINDS`.
+        One per registered measurement kind: those of :data:`KINDS`, then any registered
+        with :func:`imunoise.nav.measurements.register`.
     update_time, update_kind, update_nis, update_dof, update_status : (U,)
-        The log of every gated update: time (s), kind (index into :data:`KINDS`), NIS,
-        dimension, status (1 accepted, 0 rejected by the gate, −1 S not positive definite).
+        The log of every gated update: time (s), kind (index into ``stats``; for the
+        built-ins into :data:`KINDS`), NIS, dimension (rows), status (1 accepted, 0 rejected
+        by the gate, −1 S not positive definite).
     init_method : str
         "given", "static_gyrocompass" or "static_gnss_heading".
     init_time : float
@@ -155,7 +159,8 @@ class NavResult:
         for s in self.stats:
             if s.kind == kind:
                 return s
-        raise InputError(f"kind: expected one of {KINDS}, got {kind!r}")
+        raise InputError(f"kind: expected one of {tuple(s.kind for s in self.stats)}, got "
+                         f"{kind!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """Summary (no time series), JSON-ready: init, statistics, final state and σ."""
@@ -181,19 +186,23 @@ class NavResult:
 
 
 def build_result(out: tuple[Any, ...], lay: Any, cfg: Any, Tb: np.ndarray, init: Any,
-                 detector: str, notes: list[str]) -> NavResult:
+                 detector: str, notes: list[str],
+                 kinds: tuple[tuple[str, int], ...]) -> NavResult:
+    """The NavResult of the compiled loop's output ``out`` (private to :func:`.ekf.run`).
+
+    ``kinds``: (name, nominal dof) of every registered unit, in kind-code order.
+    """
     (o_t, o_nav, o_sens, o_pd, o_blk, o_bvar, o_flag, l_t, l_kind, l_nis, l_dof, l_st,
      skipped, t_head) = out
     stats = []
-    for i, kind in enumerate(KINDS):
+    for i, (kind, dof0) in enumerate(kinds):
         sel = l_kind == i
-        nis = l_nis[sel & (l_st != _filter.S_NUMERICAL)]
-        dof = int(l_dof[sel][0]) if np.any(sel) else {2: 0, 3: 2}.get(i, 3)
+        nis = l_nis[sel & (l_st != S_NUMERICAL)]
+        dof = int(l_dof[sel][0]) if np.any(sel) else dof0
         stats.append(MeasurementStats(
-            kind, dof, int(np.sum(l_st[sel] == _filter.S_ACCEPTED)),
-            int(np.sum(l_st[sel] == _filter.S_REJECTED)),
-            int(np.sum(l_st[sel] == _filter.S_NUMERICAL)), int(skipped[i]),
-            float(np.mean(nis)) if nis.size else math.nan))
+            kind, dof, int(np.sum(l_st[sel] == S_ACCEPTED)),
+            int(np.sum(l_st[sel] == S_REJECTED)), int(np.sum(l_st[sel] == S_NUMERICAL)),
+            int(skipped[i]), float(np.mean(nis)) if nis.size else math.nan))
         if stats[-1].n_rejected:
             notes.append(f"{kind}: {stats[-1].n_rejected} of {int(np.sum(sel))} updates "
                          f"rejected by the chi-square gate (alpha {cfg.gating_alpha:g})")
@@ -250,32 +259,15 @@ def nees(result: NavResult, truth_lla: Any, truth_v_ned: Any, truth_rpy: Any,
     -------
     ndarray, (N_out,)
         χ²₃-distributed for a consistent filter; NaN where the block is not positive definite
-        (e.g. the heading before it is initialised).
+        (e.g. the heading before it is initialised). The errors and the quadratic form are
+        those of :func:`imunoise.nav.evaluate.compare` (:func:`imunoise.nav.evaluate.nees`).
     """
     if not isinstance(result, NavResult):
         raise InputError(f"result: expected a NavResult, got {type(result).__name__}")
-    n = result.n
-    if which == "pos":
-        tr = _array("truth_lla", truth_lla, (n, 3))
-        e = earth.lla_to_ned(result.lla[:, 0], result.lla[:, 1], result.lla[:, 2],
-                             tr[:, 0], tr[:, 1], tr[:, 2])
-        P = result.P_pos
-    elif which == "vel":
-        e = result.v_ned - _array("truth_v_ned", truth_v_ned, (n, 3))
-        P = result.P_vel
-    elif which == "att":
-        C_t = attitude.rpy_to_dcm(_array("truth_rpy", truth_rpy, (n, 3)))
-        C_e = attitude.rpy_to_dcm(result.rpy)
-        e = attitude.dcm_to_rotvec(C_e @ np.swapaxes(C_t, 1, 2))
-        P = result.P_att
-    else:
+    if which not in ("pos", "vel", "att"):
         raise InputError(f"which: expected 'pos', 'vel' or 'att', got {which!r}")
-    out = np.full(n, np.nan)
-    for k in range(n):
-        try:
-            L = np.linalg.cholesky(P[k])
-        except np.linalg.LinAlgError:
-            continue
-        y = np.linalg.solve(L, e[k])
-        out[k] = float(y @ y)
-    return out
+    e = _evaluate.errors(result, truth_lla if which == "pos" else None,
+                         truth_v_ned if which == "vel" else None,
+                         truth_rpy if which == "att" else None)[which]
+    P = {"pos": result.P_pos, "vel": result.P_vel, "att": result.P_att}[which]
+    return _evaluate.nees(e, P)

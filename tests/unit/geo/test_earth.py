@@ -13,8 +13,7 @@ import pytest
 
 from imunoise.constants import DEG, OMEGA_EARTH, WGS84_A, WGS84_F, WGS84_GAMMA_E, WGS84_GM
 from imunoise.errors import InputError
-from imunoise.geo import earth
-from imunoise.nav import error_model as process_noise
+from imunoise.geo import earth, kernels
 
 A = WGS84_A
 B = A * (1.0 - WGS84_F)
@@ -263,13 +262,21 @@ def test_normal_gravity_published_values() -> None:
     assert abs(earth.normal_gravity(-math.pi / 2, 0.0) - GAMMA_POLE) <= 1e-10
 
 
-def test_normal_gravity_same_as_process_noise() -> None:
-    la, hh = np.meshgrid(np.deg2rad(LATS_DEG), [-1e4, 0.0, 500.0, 1e4, 3e4])
-    g = earth.normal_gravity(la, hh)
-    ref = np.vectorize(process_noise.normal_gravity)(la, hh)
-    assert np.allclose(g, ref, rtol=1e-15, atol=0)
-    g1, dlat, dh = earth.gravity_and_gradient(0.6, 700.0)
-    assert process_noise._gravity_and_gradient(0.6, 700.0) == (float(g1), float(dlat), float(dh))
+def test_gravity_gradient_by_finite_differences() -> None:
+    """dg/dlat and dg/dh of the compiled kernel against central differences of g, and the
+    magnitude kernel against the gradient kernel's g (two code paths in geo.kernels)."""
+    for lat in np.deg2rad([-80.0, -30.0, 0.0, 12.0, 45.0, 70.0]):
+        for h in (-400.0, 0.0, 700.0, 1e4):
+            g, dlat, dh = (float(x) for x in earth.gravity_and_gradient(lat, h))
+            assert kernels.normal_gravity(lat, h) == pytest.approx(g, rel=1e-15)
+            d = 1e-5  # rad: truncation ~ d² g'''/6 ~ 1e-12, rounding ~ 1e-16 g/d ~ 1e-10
+            num_lat = (kernels.normal_gravity(lat + d, h)
+                       - kernels.normal_gravity(lat - d, h)) / (2 * d)
+            assert abs(num_lat - dlat) <= 2e-10  # |dg/dlat| <= 0.052 m/s²/rad
+            e = 1.0  # m: g is quadratic in h, the central difference is exact but for rounding
+            num_h = (kernels.normal_gravity(lat, h + e) - kernels.normal_gravity(lat, h - e)) / (
+                2 * e)
+            assert abs(num_h - dh) <= 1e-14  # dg/dh is about -3.1e-6 1/s²
 
 
 @pytest.mark.parametrize("lat_deg", [0.0, 10.0, 30.0, 45.0, 60.0, 80.0, 90.0])

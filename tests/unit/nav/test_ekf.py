@@ -1,8 +1,8 @@
 """Tests of the navigation filter (imunoise.nav.filter.ekf and its compiled core): F and the
-covariance
-step against imunoise.nav.error_model, F against finite differences of the closed-loop nonlinear
-mechanization, the Joseph update and the χ² gate, the static alignment's error model, input
-checks, and a simulated urban drive end to end."""
+covariance step against imunoise.nav.error_model, F against finite differences of the
+closed-loop nonlinear mechanization, the Joseph update and the χ² gate, the static alignment
+without gyro-compassing, input checks, and a simulated urban drive end to end (the slower
+drive tests are in tests/integration/test_nav_drive.py)."""
 
 from __future__ import annotations
 
@@ -57,7 +57,8 @@ def _nominal(i: int, rng: np.random.Generator) -> tuple[float, float, np.ndarray
 
 @pytest.mark.parametrize("layout", ["ins15", "ins21"])
 def test_F_equals_process_noise(layout: str) -> None:
-    """The compiled F (nav block, sensor couplings, GM decay) is process_noise's, to 1e-12."""
+    """The filter assembles the same F as ``imunoise q`` (one nav block, shared kernels; the F
+    itself is checked against finite differences in test_error_model)."""
     m = model()
     lay = state_layout(m, layout, 200.0)
     rng = np.random.default_rng(3)
@@ -67,13 +68,6 @@ def test_F_equals_process_noise(layout: str) -> None:
         nom = pn.Nominal(latitude=lat, height=h, v_n=v, C_nb=C, f_b=f, omega_ib_b=w)
         Fp, _, _ = pn.error_dynamics(m, layout, nom, sample_rate=200.0)
         np.testing.assert_allclose(F, Fp, rtol=1e-12, atol=0.0)
-
-
-def test_gravity_gradient_equals_earth() -> None:
-    for lat, h in ((0.0, 0.0), (0.7, 300.0), (-1.3, 8000.0)):
-        ref = earth.gravity_and_gradient(lat, h)
-        np.testing.assert_allclose(_dynamics.grav_grad(lat, h), [float(x) for x in ref],
-                                   rtol=1e-14)
 
 
 def _propagate(lay: StateLayout, P: np.ndarray, F9: np.ndarray, Fns: np.ndarray, C: np.ndarray,
@@ -301,33 +295,6 @@ def _static_imu(C_nb: np.ndarray, lla: np.ndarray, b_a: np.ndarray, b_g: np.ndar
     return ekf.ImuInput(t, np.tile(w, (t.size, 1)), np.tile(f, (t.size, 1)))
 
 
-def test_static_alignment_errors_follow_the_bias_model() -> None:
-    """Leveling and gyro-compassing absorb the biases exactly as the P0 correlation says:
-    δψ_N = −(Cδf)_E/g, δψ_E = (Cδf)_N/g, δψ_D = −((Cδω)_E + Ω sin L δψ_N)/(Ω cos L)."""
-    lla = np.array([0.8, 0.2, 250.0])
-    C = attitude.rpy_to_dcm([2.0 * DEG, -3.0 * DEG, 120.0 * DEG])
-    b_a, b_g = np.array([2e-3, -3e-3, 1e-3]), np.array([2e-8, -3e-8, 1e-8])
-    good = NoiseModel.isotropic(AxisNoise("gyro", white=1e-10, turn_on_bias=3e-8),
-                                AxisNoise("accel", white=1e-5, turn_on_bias=3e-3))
-    imu = _static_imu(C, lla, b_a, b_g)
-    gnss = ekf.GnssInput([0.0, 10.0], np.tile(lla, (2, 1)), np.full((2, 3), 0.5))
-    cfg = ekf.NavConfig(body_frame="frd", align_s=10.0, zupt=False, nhc=False)
-    res = ekf.run(imu, good, cfg, gnss)
-    assert res.init_method == "static_gyrocompass"
-    est = attitude.rpy_to_dcm(res.rpy[0])
-    dpsi = attitude.dcm_to_rotvec(est @ C.T)
-    g = float(earth.normal_gravity(lla[0], lla[2]))
-    cf, cw = C @ b_a, C @ b_g
-    want_n, want_e = -cf[1] / g, cf[0] / g
-    want_d = -(cw[1] + OMEGA_EARTH * math.sin(lla[0]) * want_n) / (OMEGA_EARTH * math.cos(lla[0]))
-    # first order in b/g ≈ 4e-4 and b_g/Ω ≈ 5e-4: second-order terms ≲ 1e-6 rad
-    np.testing.assert_allclose(dpsi, [want_n, want_e, want_d], atol=2e-6)
-    # the heading 1σ of P0 is attitude.gyrocompass's prediction √((σ_g/(Ω cos L))² +
-    # (tan L σ_a/g)²) (the white-noise term, 1e-10/√10 s/(Ω cos L) ≈ 6e-7, is negligible)
-    want = math.hypot(3e-8 / (OMEGA_EARTH * math.cos(lla[0])), math.tan(lla[0]) * 3e-3 / g)
-    assert res.sigma_att[0, 2] == pytest.approx(want, rel=1e-3)
-
-
 def test_static_alignment_without_gyrocompass_waits_for_the_course() -> None:
     lla = np.array([0.8, 0.2, 250.0])
     C = attitude.rpy_to_dcm([0.0, 0.0, 1.0])
@@ -474,6 +441,10 @@ def test_drive_end_to_end(drive_run: tuple[Any, ekf.NavResult, Any]) -> None:
     drive, res, truth = drive_run
     assert res.init_method == "static_gnss_heading" and res.heading_time is not None
     assert res.heading_valid[-1]
+    # the GNSS-course initialisation consumes its fix: no position or velocity update then
+    at_init = np.abs(res.update_time - res.heading_time) < 1e-9
+    assert not np.any(at_init & (res.update_kind <= 1))
+    assert np.any((res.update_kind == 0) & (res.update_time > res.heading_time))
     for kind in ekf.KINDS:
         assert res.stat(kind).n_accepted > 0, kind
     # the injected outlier (fix 200) is rejected and logged
@@ -501,34 +472,3 @@ def test_drive_end_to_end(drive_run: tuple[Any, ekf.NavResult, Any]) -> None:
     # output epochs at 10 Hz, read-only
     assert np.allclose(np.diff(res.time[:-1]), 0.1) and not res.lla.flags.writeable
     assert res.to_dict()["stats"][0]["kind"] == "gnss_pos"
-
-
-def test_drive_from_a_given_initial_state(drive_run: tuple[Any, ekf.NavResult, Any]) -> None:
-    """Start at t = 100 s while moving, from the truth with the stated 1σ."""
-    from imunoise.nav.config import config_from_drive
-
-    drive, _, _ = drive_run
-    d = drive
-    t0 = 100.0
-    tr0 = to_nav.truth_from_drive(d).at([t0])
-    init = ekf.InitialState(t0, tr0.lla[0], tr0.v_ned[0], tr0.rpy_ned[0],
-                            sigma_nav=[0.5] * 3 + [0.05] * 3 + [0.5 * DEG] * 2 + [1.0 * DEG])
-    g = d.gnss
-    gnss = ekf.GnssInput(g.time, np.column_stack([g.lat, g.lon, g.h]), g.sigma_enu, g.v_enu,
-                         g.sigma_v)
-    imu = ekf.ImuInput(d.imu.time, d.imu.gyro, d.imu.accel)
-    w = d.wheels
-    spd = np.full((w.time.size, 4), np.nan)
-    for i, name in enumerate(w.wheels):
-        spd[:, ("FL", "FR", "BL", "BR").index(name)] = w.speed[:, i]
-    wheels = ekf.WheelInput(w.time, spd)
-    # GNSS + NHC + ZUPT/ZARU; the wheels only tell standstill (an IMU-only detector cannot see
-    # the simulator's exponentially creeping stops, see imunoise.nav.filter.align)
-    res = ekf.run(imu, d.model, config_from_drive(d, wheel_config="none"), gnss, wheels,
-                  initial=init)
-    assert res.init_method == "given" and res.time[0] == pytest.approx(t0)
-    assert res.static_detector == "wheels" and res.stat("zupt").n_accepted > 0
-    truth = to_nav.truth_from_drive(d).at(res.time)
-    e = earth.lla_to_ned(*res.lla[-1], *truth.lla[-1])[:2]
-    assert float(e @ np.linalg.solve(res.P_pos[-1][:2, :2], e)) <= chi2.ppf(0.9973, 2)
-    assert res.stat("wheels").n_accepted == 0 and res.stat("gnss_pos").n_accepted > 250

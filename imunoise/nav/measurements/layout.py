@@ -1,8 +1,11 @@
-"""Measurement models of the navigation filter and its error-state layout (Python side).
+"""The filter's error-state layout and the nominal state on ordinary arrays.
 
-The filter (:mod:`imunoise.nav.filter.ekf`) runs its measurement models compiled (:mod:`._meas`);
-this module exposes the same kernels on ordinary arrays, for tests and for anyone who wants to
-evaluate a prediction or a Jacobian, plus the state layout shared by both.
+:class:`StateLayout` (built by :func:`state_layout`) says which error state is which: the
+states of :mod:`imunoise.nav.error_model` (``"ins15"`` / ``"ins21"`` core, Gauss-Markov terms),
+then the tyre-radius scale states, then the optional GNSS position-error states.
+:func:`pack_layout` writes the integer part of it into the one ``int64`` array the compiled
+measurement units read (slots in :mod:`.protocol`). :class:`NavState` is a nominal state for
+evaluating a measurement unit outside the filter.
 
 Frames and error conventions (those of :mod:`imunoise.nav.error_model`): navigation frame NED,
 body FRD; errors are estimated − true (δr in NED metres, δv, the φ-angle δψ with
@@ -11,19 +14,7 @@ measurements (``ω̂_ib = ω_ib + δb_g + diag(ω_ib)δs_g + Σδgm``); the whee
 state is ``δε = ε̂ − ε`` (a wheel of radius (1 + ε)R₀ read with R₀ reports ``v/(1 + ε)``, as
 in :mod:`imunoise.simulate.sensors`); the optional GNSS position-error states (``eg_n``,
 ``eg_e``, ``eg_d``, last) are ``δe_g = ê_g − e_g``, e_g the time-correlated part of the
-receiver's position error (fix − true antenna, NED m). Every model returns the predicted
-measurement ``ẑ`` and ``H = ∂ẑ/∂δx``.
-
-Models (eq. numbers of the notes, seed digest §6/§8)
------------------------------------------------------
-* :func:`gnss_position`: antenna at ``r + C_nb l_b`` (plus ê_g with the GNSS error states);
-  ẑ geodetic, H per metre NED.
-* :func:`gnss_velocity`: ``v_n + C_nb(ω_eb_b × l_b)``, ``ω_eb = ω_ib − C_bn ω_ie``.
-* :func:`wheel_speed`: eq. 43, ``v_W = u_Wᵀ(C_bn v_n + ω_eb_b × r_PW)/(1 + ε_W)``, u_W from the
-  Ackermann angles (:func:`ackermann_angles`, eq. 35) for a front wheel, ``[1, 0, 0]`` rear.
-* :func:`nhc`: lateral and vertical body velocity of a vehicle point (the same expression with
-  u = body y, z).
-* :func:`zupt` (``v_n = 0``) and :func:`zaru` (``ω_eb_b = 0``).
+receiver's position error (fix − true antenna, NED m).
 """
 
 from __future__ import annotations
@@ -33,16 +24,26 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
-from imunoise.constants import OMEGA_EARTH
 from imunoise.errors import InputError
 from imunoise.nav.error_model import _structure
-from imunoise.nav.filter import kernels as _meas
+from imunoise.nav.filter import kernels as _k
 from imunoise.noise.models import NoiseModel
 
-__all__ = ["WHEEL_NAMES", "WHEEL_SCALE_MODES", "NavState", "StateLayout", "ackermann_angles",
-           "gnss_position", "gnss_velocity", "inject", "nhc", "state_layout", "wheel_direction",
-           "wheel_speed", "zaru", "zupt"]
+__all__ = ["LAY_G0", "LAY_HEAD", "LAY_N", "LAY_NA", "LAY_NG", "LAY_SA0", "LAY_SG0", "LAY_WST",
+           "WHEEL_NAMES", "WHEEL_SCALE_MODES", "NavState", "StateLayout", "accel_states",
+           "check_state", "gyro_states", "pack_layout", "sensor_kinds", "state_layout", "vec3"]
+
+# slots of the packed integer layout (pack_layout): a header, then the index arrays
+LAY_N = 0  # number of error states n
+LAY_SA0 = 1  # first accel scale-factor state (−1: none)
+LAY_SG0 = 2  # first gyro scale-factor state (−1: none)
+LAY_G0 = 3  # first GNSS position-error state (−1: none)
+LAY_NA = 4  # number of states adding to the accel error (bias, GM)
+LAY_NG = 5  # number of states adding to the gyro error
+LAY_WST = 6  # (4) tyre-radius scale state of FL, FR, BL, BR (−1: none)
+LAY_HEAD = 10  # header length; then aidx, aax (LAY_NA each), gidx, gax, skind, sax (n − 9)
 
 #: Wheel order of every (4, ...) array: front-left, front-right, back-left, back-right.
 WHEEL_NAMES: tuple[str, ...] = ("FL", "FR", "BL", "BR")
@@ -205,7 +206,7 @@ def state_layout(model: NoiseModel, layout: str = "ins15", sample_rate: float | 
                          f"{gnss_error_tau!r}")
     g0 = -1
     if tau_g > 0.0:
-        sig = _vec3("gnss_error_sigma", gnss_error_sigma)
+        sig = vec3("gnss_error_sigma", gnss_error_sigma)
         if np.any(sig < 0.0):
             raise InputError(f"gnss_error_sigma: 1-sigma values must be >= 0 m, got {sig}")
         g0 = len(states)
@@ -269,11 +270,12 @@ class NavState:
     def C_nb(self) -> np.ndarray:
         """Body → NED rotation, (3, 3)."""
         C = np.empty((3, 3))
-        _meas.quat_to_dcm(np.array(self.q_nb), C)
+        _k.quat_to_dcm(np.array(self.q_nb), C)
         return C
 
 
-def _check(state: NavState, lay: StateLayout) -> None:
+def check_state(state: NavState, lay: StateLayout) -> None:
+    """InputError unless ``state`` is a NavState whose sensor states fit ``lay``."""
     if not isinstance(state, NavState):
         raise InputError(f"state: expected a NavState, got {type(state).__name__}")
     if not isinstance(lay, StateLayout):
@@ -283,151 +285,50 @@ def _check(state: NavState, lay: StateLayout) -> None:
                          f"{state.sens.shape[0]}")
 
 
-def _vec3(name: str, x: Any) -> np.ndarray:
+def vec3(name: str, x: Any) -> np.ndarray:
+    """``x`` as 3 finite float64 (InputError naming ``name`` otherwise)."""
     a = np.array(x, dtype=np.float64)
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise InputError(f"{name}: expected 3 finite numbers, got {x!r}")
     return a
 
 
-def _omega(earth_rotation: bool) -> float:
-    return OMEGA_EARTH if earth_rotation else 0.0
+def pack_layout(lay: StateLayout) -> np.ndarray:
+    """The integer layout (int64, writable, C order) read by the compiled units and the loop.
 
-
-def gnss_position(state: NavState, layout: StateLayout,
-                  lever_arm_b: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Predicted antenna fix [lat, lon, h] (rad, rad, m) and H (3, n) per metre of NED error.
-
-    ``lever_arm_b``: antenna relative to the IMU, body FRD, m. With GNSS error states
-    (``layout.g0 >= 0``) the prediction is the antenna moved by their estimate ê_g (NED m,
-    ``state.sens``) and H has +I in their columns.
+    Header slots ``LAY_*`` (n, sa0, sg0, g0, the numbers of accel and
+    gyro error states, the wheel scale states), then ``aidx``, ``aax``, ``gidx``, ``gax``,
+    ``skind``, ``sax``; read them back with :func:`accel_states`, :func:`gyro_states` and
+    :func:`sensor_kinds` (compiled).
     """
-    _check(state, layout)
-    z, H = np.zeros(3), np.zeros((3, layout.n))
-    _meas.gnss_pos(np.array(state.lla), state.C_nb, _vec3("lever_arm_b", lever_arm_b),
-                   np.array(state.sens), layout.g0, z, H)
-    return z, H
+    if not isinstance(lay, StateLayout):
+        raise InputError(f"layout: expected a StateLayout, got {type(lay).__name__}")
+    head = np.zeros(LAY_HEAD, dtype=np.int64)
+    head[LAY_N], head[LAY_SA0], head[LAY_SG0], head[LAY_G0] = lay.n, lay.sa0, lay.sg0, lay.g0
+    head[LAY_NA], head[LAY_NG] = lay.aidx.size, lay.gidx.size
+    head[LAY_WST:LAY_WST + 4] = lay.wst
+    return np.ascontiguousarray(np.concatenate(
+        [head, lay.aidx, lay.aax, lay.gidx, lay.gax, lay.skind, lay.sax]).astype(np.int64))
 
 
-def gnss_velocity(state: NavState, layout: StateLayout, lever_arm_b: Any,
-                  earth_rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """Predicted antenna velocity w.r.t. the Earth (NED, m/s) and H (3, n)."""
-    _check(state, layout)
-    z, H, D = np.zeros(3), np.zeros((3, layout.n)), np.zeros((3, layout.n))
-    _meas.gnss_vel(np.array(state.lla), np.array(state.v_ned), state.C_nb,
-                   np.array(state.omega_ib_b), _vec3("lever_arm_b", lever_arm_b),
-                   _omega(earth_rotation), layout.gidx, layout.gax, layout.sg0, z, H, D)
-    return z, H
+@njit(cache=True)
+def accel_states(lay: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    """(aidx, aax) of a packed layout: the states adding to the accel error and their axes."""
+    na = lay[LAY_NA]
+    return lay[LAY_HEAD:LAY_HEAD + na], lay[LAY_HEAD + na:LAY_HEAD + 2 * na]
 
 
-def _point(state: NavState, layout: StateLayout, r: np.ndarray, u: np.ndarray, eps_idx: int,
-           earth_rotation: bool, H: np.ndarray, row: int) -> float:
-    C = state.C_nb
-    w_ie, dW = np.zeros(3), np.zeros(3)
-    W = _omega(earth_rotation)
-    _meas.earth_terms(float(state.lla[0]), float(state.lla[2]), W, w_ie, dW)
-    w_ib = np.array(state.omega_ib_b)
-    w_eb = w_ib - C.T @ w_ie
-    cv = C.T @ np.array(state.v_ned)
-    eps = float(state.sens[eps_idx - 9]) if eps_idx >= 0 else 0.0
-    D = np.zeros((3, layout.n))
-    return float(_meas.wheel_row(np.array(state.lla), np.array(state.v_ned), C, w_ib, w_eb, cv,
-                                 r, u, W, layout.gidx, layout.gax, layout.sg0, eps_idx, eps, H,
-                                 row, D))
+@njit(cache=True)
+def gyro_states(lay: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    """(gidx, gax) of a packed layout: the states adding to the gyro error and their axes."""
+    o = LAY_HEAD + 2 * lay[LAY_NA]
+    ng = lay[LAY_NG]
+    return lay[o:o + ng], lay[o + ng:o + 2 * ng]
 
 
-def wheel_speed(state: NavState, layout: StateLayout, lever_arm_b: Any, u_b: Any,
-                wheel: str | None = None,
-                earth_rotation: bool = True) -> tuple[float, np.ndarray]:
-    """Predicted speed of one wheel (eq. 43, m/s) and its H row (n,), at one instant.
-
-    Parameters
-    ----------
-    lever_arm_b : (3,)
-        Wheel centre relative to the IMU, body FRD, m.
-    u_b : (3,)
-        Rolling direction of the wheel, body FRD (unit; :func:`wheel_direction`).
-    wheel : str, optional
-        Wheel name (FL, FR, BL, BR) whose scale state applies (None: no scale state).
-    """
-    _check(state, layout)
-    idx = -1
-    if wheel is not None:
-        if wheel not in WHEEL_NAMES:
-            raise InputError(f"wheel: expected one of {WHEEL_NAMES}, got {wheel!r}")
-        idx = int(layout.wst[WHEEL_NAMES.index(wheel)])
-    H = np.zeros((1, layout.n))
-    z = _point(state, layout, _vec3("lever_arm_b", lever_arm_b), _vec3("u_b", u_b), idx,
-               earth_rotation, H, 0)
-    return z, H[0]
-
-
-def nhc(state: NavState, layout: StateLayout, lever_arm_b: Any,
-        earth_rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """Lateral and vertical body velocity (FRD y, z; m/s) of a vehicle point and H (2, n)."""
-    _check(state, layout)
-    r = _vec3("lever_arm_b", lever_arm_b)
-    H = np.zeros((2, layout.n))
-    z = np.array([_point(state, layout, r, np.array([0.0, 1.0, 0.0]), -1, earth_rotation, H, 0),
-                  _point(state, layout, r, np.array([0.0, 0.0, 1.0]), -1, earth_rotation, H, 1)])
-    return z, H
-
-
-def zupt(state: NavState, layout: StateLayout) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-velocity prediction ẑ = v_n (m/s) and H (3, n)."""
-    _check(state, layout)
-    z, H = np.zeros(3), np.zeros((3, layout.n))
-    _meas.zupt(np.array(state.v_ned), z, H)
-    return z, H
-
-
-def zaru(state: NavState, layout: StateLayout,
-         earth_rotation: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """Zero angular rate w.r.t. the Earth: ẑ = ω̂_eb_b (rad/s) and H (3, n)."""
-    _check(state, layout)
-    z, H, D = np.zeros(3), np.zeros((3, layout.n)), np.zeros((3, layout.n))
-    _meas.zaru(np.array(state.lla), state.C_nb, np.array(state.omega_ib_b),
-               _omega(earth_rotation), layout.gidx, layout.gax, layout.sg0, z, H, D)
-    return z, H
-
-
-def inject(state: NavState, layout: StateLayout, dx: Any) -> NavState:
-    """The nominal moved by the estimated error ``dx`` (n,) (closed-loop reset, see _meas)."""
-    _check(state, layout)
-    d = np.array(dx, dtype=np.float64)
-    if d.shape != (layout.n,) or not np.all(np.isfinite(d)):
-        raise InputError(f"dx: expected {layout.n} finite numbers, got shape {d.shape}")
-    pos, v, q, s = (np.array(state.lla), np.array(state.v_ned), np.array(state.q_nb),
-                    np.array(state.sens))
-    _meas.inject(pos, v, q, s, d, layout.skind, layout.sax, layout.sa0, layout.sg0)
-    return NavState(pos, v, q, s, state.omega_ib_b)
-
-
-def ackermann_angles(theta_s: Any, wheelbase: float, track: float) -> tuple[Any, Any]:
-    """Front-wheel angles (θ_L, θ_R), rad, of the centre angle θ_S (exact eq. 35, atan2 form).
-
-    ``theta_s`` rad (positive left, any shape); ``wheelbase`` d_FB and ``track`` d_LR in m.
-    """
-    th = np.asarray(theta_s, dtype=np.float64)
-    for name, val in (("wheelbase", wheelbase), ("track", track)):
-        if not (isinstance(val, int | float) and math.isfinite(val) and val > 0):
-            raise InputError(f"{name}: must be a finite number > 0 m, got {val!r}")
-    k = track / (2.0 * wheelbase)
-    s, c = np.sin(th), np.cos(th)
-    return np.arctan2(s, c - k * s), np.arctan2(s, c + k * s)
-
-
-def wheel_direction(wheel: str, theta_s: float, wheelbase: float,
-                    track: float) -> np.ndarray:
-    """Rolling direction u_W (3,) of ``wheel`` in body FRD for the centre angle θ_S (rad).
-
-    Front wheels ``[cos θ, −sin θ, 0]`` (θ_L, θ_R of :func:`ackermann_angles`; the notes' FLU
-    ``[cos θ, sin θ, 0]``, eq. 36), rear wheels ``[1, 0, 0]`` (eq. 44).
-    """
-    if wheel not in WHEEL_NAMES:
-        raise InputError(f"wheel: expected one of {WHEEL_NAMES}, got {wheel!r}")
-    if wheel in ("BL", "BR"):
-        return np.array([1.0, 0.0, 0.0])
-    th_l, th_r = ackermann_angles(theta_s, wheelbase, track)
-    th = float(th_l if wheel == "FL" else th_r)
-    return np.array([math.cos(th), -math.sin(th), 0.0])
+@njit(cache=True)
+def sensor_kinds(lay: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    """(skind, sax) (n − 9,) of a packed layout: kind and axis of every sensor state."""
+    o = LAY_HEAD + 2 * lay[LAY_NA] + 2 * lay[LAY_NG]
+    ns = lay[LAY_N] - 9
+    return lay[o:o + ns], lay[o + ns:o + 2 * ns]
