@@ -22,7 +22,8 @@ from imunoise.constants import OMEGA_EARTH
 from imunoise.geo.kernels import earth_rate_n, radii, transport_rate_n, transport_rate_sc
 from imunoise.geo.kernels import normal_gravity as gravity_n
 
-__all__ = ["earth_rate_n", "gravity_n", "mech_step", "radii", "run", "transport_rate_n"]
+__all__ = ["earth_rate_n", "gravity_n", "mech_step", "radii", "rotvec_quat", "run",
+           "transport_rate_n"]
 
 _W = OMEGA_EARTH
 #: Below this squared angle (rad²) the trigonometric coefficients use their Taylor series.
@@ -46,7 +47,7 @@ def _qmul(a0: float, a1: float, a2: float, a3: float, b0: float, b1: float, b2: 
 
 
 @njit(cache=True, inline="always")
-def _rotvec_quat(x: float, y: float, z: float
+def rotvec_quat(x: float, y: float, z: float
                  ) -> tuple[float, float, float, float]:  # pragma: no cover - compiled
     """Unit quaternion of the rotation vector (x, y, z), rad (series below 0.01 rad)."""
     t2 = x * x + y * y + z * z
@@ -166,8 +167,8 @@ def mech_step(pos: np.ndarray, v_n: np.ndarray, q_nb: np.ndarray, dtheta: np.nda
     lon1 = lon0 + 0.5 * (ve0 / (rn0h * cl0) + ve1 / (rn1h * cl1)) * dt
 
     # attitude: C_nb(k) = exp(−[ζ×]) C_nb(k−1) exp([φ×])
-    e0q, e1q, e2q, e3q = _rotvec_quat(r0, r1, r2)
-    n0, n1, n2, n3 = _rotvec_quat(-z0, -z1, -z2)
+    e0q, e1q, e2q, e3q = rotvec_quat(r0, r1, r2)
+    n0, n1, n2, n3 = rotvec_quat(-z0, -z1, -z2)
     t0, t1, t2q, t3 = _qmul(q0, q1, q2, q3, e0q, e1q, e2q, e3q)
     y0, y1, y2, y3 = _qmul(n0, n1, n2, n3, t0, t1, t2q, t3)
     qn = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)

@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from imunoise.geo.kernels import radii_h
+from imunoise.nav.mechanization import rotvec_quat
 
 __all__ = ["earth_terms", "inject", "qmul_left", "quat_to_dcm", "rotvec_quat"]
 
@@ -36,19 +37,6 @@ def quat_to_dcm(q: np.ndarray, C: np.ndarray) -> None:  # pragma: no cover - com
     C[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@njit(cache=True)
-def rotvec_quat(x: float, y: float, z: float
-                ) -> tuple[float, float, float, float]:  # pragma: no cover - compiled
-    """Unit quaternion of the rotation vector (x, y, z), rad (Taylor series below 1e-2 rad)."""
-    t2 = x * x + y * y + z * z
-    if t2 < 1e-4:
-        c = 1.0 - t2 / 8.0 + t2 * t2 / 384.0
-        s = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0
-    else:
-        t = math.sqrt(t2)
-        c = math.cos(0.5 * t)
-        s = math.sin(0.5 * t) / t
-    return c, s * x, s * y, s * z
 
 
 @njit(cache=True)
