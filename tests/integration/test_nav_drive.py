@@ -17,16 +17,7 @@ from imunoise.geo import attitude, earth
 from imunoise.nav.filter import ekf
 from imunoise.noise.models import AxisNoise, NoiseModel
 from imunoise.simulate import to_nav
-
-
-def _static_imu(C_nb: np.ndarray, lla: np.ndarray, b_a: np.ndarray, b_g: np.ndarray,
-                seconds: float = 30.0, rate: float = 100.0) -> ekf.ImuInput:
-    """Noise-free static IMU (FRD) with constant biases: f = C_bn(0, 0, −g), ω = C_bn ω_ie."""
-    t = np.arange(round(seconds * rate) + 1) / rate
-    g = float(earth.normal_gravity(lla[0], lla[2]))
-    f = C_nb.T @ np.array([0.0, 0.0, -g]) + b_a
-    w = C_nb.T @ (OMEGA_EARTH * np.array([math.cos(lla[0]), 0.0, -math.sin(lla[0])])) + b_g
-    return ekf.ImuInput(t, np.tile(w, (t.size, 1)), np.tile(f, (t.size, 1)))
+from tests.nav_helpers import static_imu
 
 
 def test_static_alignment_errors_follow_the_bias_model() -> None:
@@ -37,7 +28,7 @@ def test_static_alignment_errors_follow_the_bias_model() -> None:
     b_a, b_g = np.array([2e-3, -3e-3, 1e-3]), np.array([2e-8, -3e-8, 1e-8])
     good = NoiseModel.isotropic(AxisNoise("gyro", white=1e-10, turn_on_bias=3e-8),
                                 AxisNoise("accel", white=1e-5, turn_on_bias=3e-3))
-    imu = _static_imu(C, lla, b_a, b_g)
+    imu = static_imu(C, lla, b_a, b_g)
     gnss = ekf.GnssInput([0.0, 10.0], np.tile(lla, (2, 1)), np.full((2, 3), 0.5))
     cfg = ekf.NavConfig(body_frame="frd", align_s=10.0, zupt=False, nhc=False)
     res = ekf.run(imu, good, cfg, gnss)

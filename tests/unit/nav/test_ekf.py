@@ -26,6 +26,7 @@ from imunoise.nav.filter import ekf
 from imunoise.nav.measurements import StateLayout, state_layout
 from imunoise.noise.models import AxisNoise, GaussMarkov, NoiseModel
 from imunoise.simulate import to_nav
+from tests.nav_helpers import static_imu
 
 
 def model() -> NoiseModel:
@@ -285,22 +286,13 @@ def test_gate_rejects_a_10_sigma_outlier_and_accepts_nominal_ones() -> None:
 # --------------------------------------------------------------------------- static alignment
 
 
-def _static_imu(C_nb: np.ndarray, lla: np.ndarray, b_a: np.ndarray, b_g: np.ndarray,
-                seconds: float = 30.0, rate: float = 100.0) -> ekf.ImuInput:
-    """Noise-free static IMU (FRD) with constant biases: f = C_bn(0, 0, −g), ω = C_bn ω_ie."""
-    t = np.arange(round(seconds * rate) + 1) / rate
-    g = float(earth.normal_gravity(lla[0], lla[2]))
-    f = C_nb.T @ np.array([0.0, 0.0, -g]) + b_a
-    w = C_nb.T @ (OMEGA_EARTH * np.array([math.cos(lla[0]), 0.0, -math.sin(lla[0])])) + b_g
-    return ekf.ImuInput(t, np.tile(w, (t.size, 1)), np.tile(f, (t.size, 1)))
-
 
 def test_static_alignment_without_gyrocompass_waits_for_the_course() -> None:
     lla = np.array([0.8, 0.2, 250.0])
     C = attitude.rpy_to_dcm([0.0, 0.0, 1.0])
     bad = NoiseModel.isotropic(AxisNoise("gyro", white=1e-4, turn_on_bias=1e-2),
                                AxisNoise("accel", white=1e-3, turn_on_bias=1e-2))
-    imu = _static_imu(C, lla, np.zeros(3), np.zeros(3))
+    imu = static_imu(C, lla, np.zeros(3), np.zeros(3))
     gnss = ekf.GnssInput([0.0, 10.0, 20.0, 30.0], np.tile(lla, (4, 1)), np.full((4, 3), 0.5),
                          np.zeros((4, 3)), np.full((4, 3), 0.1))
     res = ekf.run(imu, bad, ekf.NavConfig(body_frame="frd", align_s=10.0), gnss)
@@ -317,7 +309,7 @@ def test_input_frames_and_kinds_are_equivalent() -> None:
     C = attitude.rpy_to_dcm([1.0 * DEG, -2.0 * DEG, 0.4])
     m = NoiseModel.isotropic(AxisNoise("gyro", white=1e-5, turn_on_bias=1e-3),
                              AxisNoise("accel", white=1e-3, turn_on_bias=1e-2))
-    imu = _static_imu(C, lla, np.array([1e-3, 0.0, -2e-3]), np.array([1e-4, -1e-4, 0.0]))
+    imu = static_imu(C, lla, np.array([1e-3, 0.0, -2e-3]), np.array([1e-4, -1e-4, 0.0]))
     gnss = ekf.GnssInput([0.0, 10.0, 20.0], np.tile(lla, (3, 1)), np.full((3, 3), 0.5))
     init = ekf.InitialState(10.0, lla, [0.0, 0.0, 0.0], attitude.dcm_to_rpy(C),
                             sigma_nav=[1.0] * 3 + [0.1] * 3 + [0.01] * 3)
