@@ -285,7 +285,7 @@ def error_dynamics(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Continuous error dynamics ``δẋ = F δx + G w``, ``E[w(t)w(s)ᵀ] = Qc δ(t − s)``.
 
-    First-order (Groves 2013 §14.2 in NED with metres of position error; seed digest eq. 181 in
+    First-order (Groves 2013 §14.2 in NED with metres of position error; Farrell 2008 ch. 11 in
     local-level form): Earth rate, transport rate, Coriolis, specific-force and gravity (incl.
     its latitude and height gradients) couplings. The state and noise layouts are in the module
     docstring; the structure depends only on (model, layout) and is cached, so this is cheap

@@ -74,7 +74,7 @@ class AxisDiscrete(JsonMixin):
     turn_on_bias, scale_factor : float or None
         1-σ run-to-run bias (unit) and scale-factor error (1); None where absent.
     sigma_d : float
-        White-noise std per sample, ``N/√dt`` (σ² = N²/Δt, seed digest §1.3), unit.
+        White-noise std per sample, ``N/√dt`` (σ² = N²/Δt for the two-sided PSD N²), unit.
     sigma_bd : float
         Bias random-walk step std, ``K√dt``, unit.
     gauss_markov : tuple of DiscreteGM

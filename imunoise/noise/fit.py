@@ -8,7 +8,8 @@ Three answers to "what are this sensor's noise terms?", reported side by side:
     (:mod:`imunoise.noise.avar_covariance`); standard errors from the GLS normal equations;
 (b) :func:`readout` — the slope read-out that MATLAB, Kalibr and the ROS Allan tools print:
     N on the −½ line at τ = 1 s, K on the +½ line at τ = 3 s, B = min(ADEV)/0.664, Q on the −1
-    line at τ = √3 s, R on the +1 line at τ = √2 s (seed digest §1.4);
+    line at τ = √3 s, R on the +1 line at τ = √2 s (IEEE Std 952-1997 Annex C slopes;
+    El-Sheimy et al. 2008, IEEE Trans. IM 57(1));
 (c) :func:`fit_filter_model` — what a Kalman filter can realise: white noise + up to three
     first-order Gauss-Markov terms + random walk (+ quantization), chosen by the Akaike
     information criterion among the structures whose curve stays inside the measured intervals.

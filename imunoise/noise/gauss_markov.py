@@ -1,6 +1,6 @@
 """First-order Gauss-Markov terms and the Gauss-Markov realisation of bias instability.
 
-* :class:`GaussMarkov` — x' = −x/τ_c + w (seed digest eq. 114, form 2): stationary σ, τ_c;
+* :class:`GaussMarkov` — x' = −x/τ_c + w (Gelb 1974, ch. 3): stationary σ, τ_c;
 * :func:`gauss_markov_avar` — its Allan variance
   ``(q T_c²/τ)[1 − (T_c/2τ)(3 − 4e^(−τ/T_c) + e^(−2τ/T_c))]`` with ``q = 2σ²/T_c``;
 * :func:`bias_instability_gm` — bias instability (flicker, no finite state-space form, seed
@@ -28,7 +28,7 @@ __all__ = [
 ]
 
 #: IEEE flat level of the bias-instability ADEV in units of B: sqrt(2 ln2 / π) ≈ 0.6643
-#: (IEEE Std 952-1997, C.1.3; seed digest §1.4).
+#: (IEEE Std 952-1997, C.1.3).
 FLICKER_FLOOR: float = math.sqrt(2.0 * math.log(2.0) / math.pi)
 
 #: τ of a bias-instability floor assumed when neither the datasheet nor the caller gives one, s.

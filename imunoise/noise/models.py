@@ -10,7 +10,7 @@ PSD convention (used by :meth:`AxisNoise.psd` and every docstring here)
 for −∞ < f < ∞, even in f; the methods return its value at |f|. The one-sided PSD of eq. 67 is
 ``2 S(f)`` for f > 0. This is the convention in which
 
-* white noise of density ``N`` (the datasheet's "noise density", ARW/VRW, seed digest §1.3) has
+* white noise of density ``N`` (the datasheet's "noise density", ARW/VRW, IEEE Std 952-1997 C.1) has
   ``S = N²``, integrates to an angle (velocity) variance ``N² T`` after T seconds and has a
   per-sample standard deviation ``N/√Δt`` (eq. 130-138, "the classic trap");
 * a process ``ẋ = −x/T_c + w`` with ``E[w(t)w(s)] = q δ(t−s)`` has ``S_w = q`` (eqs. 114-117);
@@ -34,7 +34,7 @@ GM: ``AVAR = (q T_c²/τ)[1 − (T_c/2τ)(3 − 4e^(−τ/T_c) + e^(−2τ/T_c))
 the angle every τ_s = 1/sample_rate; its AVAR is exact at τ = m τ_s. The ramp PSD is formal: a
 ramp is deterministic (or a random constant slope), its AVAR integral diverges at f → 0 and
 ``R²τ²/2`` comes from the time domain. Bias instability (flicker, S ∝ 1/f) has no finite
-state-space realisation (seed digest §1.2): :func:`bias_instability_gm` approximates it by GM
+state-space realisation (its PSD is not rational): :func:`bias_instability_gm` approximates it by GM
 terms for a filter, and :meth:`AxisNoise.filter_terms` returns the terms a filter can realise.
 """
 
@@ -157,7 +157,7 @@ class AxisNoise:
     bias_instability_tau : float, optional
         τ of the ADEV floor, s (used by :meth:`filter_terms` to place the GM of B).
     turn_on_bias : float, optional
-        1-σ run-to-run bias, unit (no PSD: initial covariance only, seed digest §1.2).
+        1-σ run-to-run bias, unit (no PSD: initial covariance only).
     scale_factor : float, optional
         1-σ scale-factor error, dimensionless (initial covariance of the ``ins21`` states).
     """
@@ -288,7 +288,7 @@ class AxisNoise:
 
         * White: ``N_f² = N² + 2Q²·sample_rate``. Quantization is treated as extra white noise
           with the same per-sample variance as the differenced angle quantum,
-          ``σ² = 2Q²/τ_s²`` (seed digest §1.3: σ² = N²/Δt). This is an approximation: true
+          ``σ² = 2Q²/τ_s²`` (σ² = N²/Δt for a two-sided PSD N²). This is an approximation: true
           quantization noise is blue (its integral stays bounded at ~Q), the white equivalent
           grows like N_f²t, so the filter is conservative over long times.
         * GM: the given ``gauss_markov`` terms; if there are none and B > 0, B mapped by

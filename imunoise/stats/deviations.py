@@ -8,7 +8,7 @@ Public entry points:
   benchmark use), returning :class:`AllanSet`.
 
 Definitions (NIST SP1065, Riley 2008, §5.2), with phase ``x`` (N+1 points for N rate samples,
-``x[i+1] = x[i] + τ0 y[i]``, seed digest eq. 122: IMU samples are averages over the sample
+``x[i+1] = x[i] + τ0 y[i]``, NIST SP1065 §1 (rate data): IMU samples are averages over the sample
 interval, i.e. the "fractional frequency" case of the time-and-frequency literature), averaging
 factor ``m`` and ``τ = m τ0``:
 
