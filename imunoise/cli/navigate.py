@@ -2,27 +2,38 @@
 
 ``imunoise navigate --imu imu.csv --gnss gnss.csv [--wheels wheels.csv]
 (--datasheet NAME | --analysis JSON | --spec TOML) [--config nav.toml] [--drive-json
-drive.json] [--layout ins15|ins21] --out traj.csv [--truth truth.csv] [--json]``
+drive.json] [--layout ins15|ins21] --out traj.csv [--truth truth.csv] [--json]
+[--allow-inconsistent]``
 
 An adapter only: read the files (:mod:`imunoise.nav.io`), build the configuration
 (:mod:`imunoise.nav.config`: ``drive.json`` geometry first, then the nav TOML, then
 ``--layout``), run :func:`imunoise.nav.filter.ekf.run`, write ``traj.csv`` and print a summary
 (:mod:`imunoise.nav.evaluate` with ``--truth``). Errors are one ``imunoise: error: ...`` line
 (raised as :class:`~imunoise.errors.ImunoiseError`, printed by :func:`imunoise.cli.main`).
+
+Exit status: 0; 2 for an input error; :data:`EXIT_INCONSISTENT` (3) when the filter's verdict
+is bad (``NavResult.consistent`` False: the solution diverged from its covariance; the
+trajectory is still written, the reason printed as ``imunoise: error: ...`` on stderr)
+unless ``--allow-inconsistent`` is given.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
+import sys
 import time
 from typing import Any
 
 from imunoise.constants import DEG
 from imunoise.errors import ImunoiseError
 
-__all__ = ["add_parser", "navigate"]
+__all__ = ["EXIT_INCONSISTENT", "add_parser", "navigate"]
+
+#: Exit status of a run whose solution is inconsistent with its covariance.
+EXIT_INCONSISTENT = 3
 
 
 def _model(args: argparse.Namespace) -> Any:
@@ -31,22 +42,29 @@ def _model(args: argparse.Namespace) -> Any:
     return model_from_args(args)
 
 
-def _config(args: argparse.Namespace) -> tuple[Any, Any]:
+def _config(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
+    """(NavConfig, InitialState or None, Mounting, Heights): drive.json, then the nav TOML,
+    then the command-line overrides."""
     from imunoise.nav import config as navcfg
+    from imunoise.nav.filter.ekf import NavConfig
 
     base = navcfg.config_from_drive_json(args.drive_json) if args.drive_json else None
-    initial = None
-    if args.config:
-        cfg, initial = navcfg.load_config(args.config, base=base)
-    else:
-        from imunoise.nav.filter.ekf import NavConfig
-
-        cfg = base if base is not None else NavConfig()
+    run = (navcfg.load_run_config(args.config, base=base) if args.config
+           else navcfg.RunConfig(base if base is not None else NavConfig()))
+    cfg = run.nav
     if args.layout:
-        import dataclasses
-
         cfg = dataclasses.replace(cfg, layout=args.layout)
-    return cfg, initial
+    mounting = run.mounting
+    kw: dict[str, Any] = {}
+    if args.mounting_rpy is not None:
+        kw["rpy"] = tuple(x * DEG for x in args.mounting_rpy)
+    if args.imu_time_offset is not None:
+        kw["imu_time_offset_s"] = args.imu_time_offset
+    if args.gnss_time_offset is not None:
+        kw["gnss_time_offset_s"] = args.gnss_time_offset
+    if kw:
+        mounting = dataclasses.replace(mounting, **kw)
+    return cfg, run.initial, mounting, run.heights
 
 
 def _fmt3(v: Any, scale: float = 1.0, digits: int = 3) -> str:
@@ -57,14 +75,16 @@ def navigate(args: argparse.Namespace) -> int:
     """Run the command (``args`` from :func:`add_parser`'s parser); returns the exit status."""
     from imunoise.nav import evaluate, io
     from imunoise.nav.filter import ekf
+    from imunoise.nav.mounting import apply_gnss_offset, apply_mounting
 
     t0 = time.perf_counter()
     model = _model(args)
-    cfg, initial = _config(args)
-    imu = io.read_imu(args.imu)
-    gnss = io.read_gnss(args.gnss)
+    cfg, initial, mounting, heights = _config(args)
+    imu = apply_mounting(io.read_imu(args.imu), mounting, cfg.body_frame)
+    gnss = apply_gnss_offset(io.read_gnss(args.gnss, heights=heights), mounting)
+    assert gnss is not None  # a file was read
     wheels = io.read_wheels(args.wheels) if args.wheels else None
-    truth = io.read_truth(args.truth) if args.truth else None
+    truth = io.read_truth(args.truth, heights=heights) if args.truth else None
     if wheels is not None and cfg.wheel_config != "none":
         have = io.wheels_present(wheels.speed)
         missing = [w for w in cfg.wheels_used if w not in have]
@@ -78,9 +98,11 @@ def navigate(args: argparse.Namespace) -> int:
     t_run = time.perf_counter() - t1
     t2 = time.perf_counter()
     comments = (f"inputs: {args.imu}, {args.gnss}" + (f", {args.wheels}" if args.wheels else "")
-                + f"; noise model: {(model.source or 'model').split(';')[0]}",)
+                + f"; noise model: {(model.source or 'model').split(';')[0]}",
+                mounting.describe())
     errors = evaluate.compare(result, truth) if truth is not None else None
-    path = io.write_trajectory(args.out, result, truth, comments=comments, errors=errors)
+    path = io.write_trajectory(args.out, result, truth, comments=comments, errors=errors,
+                               heights=heights)
     t_write = time.perf_counter() - t2
     summary = evaluate.summarize(errors) if errors is not None else None
     n_imu = int(imu.time.size)
@@ -93,11 +115,20 @@ def navigate(args: argparse.Namespace) -> int:
         "timing_s": {"read": t_read, "filter": t_run, "write": t_write},
         "epochs_per_s": n_imu / t_run if t_run > 0 else None,
         "errors": None if summary is None else summary.to_dict(),
+        "mounting": mounting.to_dict(), "heights": heights.to_dict(),
     }
     if args.json:
         print(json.dumps(doc, indent=2, allow_nan=False, default=_json_default))
     else:
         _print_summary(doc, result, summary)
+    if not result.consistent:
+        allow = bool(getattr(args, "allow_inconsistent", False))
+        print(f"imunoise: {'warning' if allow else 'error'}: inconsistent solution: "
+              f"{result.failure_reason}"
+              + ("" if allow else " (the trajectory was written; pass --allow-inconsistent to "
+                                  "exit 0)"), file=sys.stderr)
+        if not allow:
+            return EXIT_INCONSISTENT
     return 0
 
 
@@ -117,13 +148,15 @@ def _print_summary(doc: dict[str, Any], result: Any, summary: Any) -> None:
              if r["heading_time_s"] is not None else ""))
     print(f"  {r['n_epochs']} output epochs, t = {r['t0_s']:.2f} .. {r['t1_s']:.2f} s; "
           f"wrote {doc['out']}")
-    print("  updates         accepted  rejected  numerical  skipped  mean NIS (dof)")
+    print("  updates         accepted  rejected  numerical  skipped  mean NIS (dof)"
+          "  down-weighted  recoveries")
     for s in r["stats"]:
         if s["n_accepted"] + s["n_rejected"] + s["n_numerical"] + s["n_skipped"] == 0:
             continue
         nis = "-" if s["nis_mean"] is None else f"{s['nis_mean']:.2f}"
         print(f"    {s['kind']:12s} {s['n_accepted']:9d} {s['n_rejected']:9d} "
-              f"{s['n_numerical']:10d} {s['n_skipped']:8d}  {nis} ({s['dof']})")
+              f"{s['n_numerical']:10d} {s['n_skipped']:8d}  {nis} ({s['dof']})"
+              f"  {s.get('n_downweighted', 0):13d}  {s.get('n_recoveries', 0):10d}")
     f = r["final"]
     print(f"  final 1-sigma: position N,E,D [{_fmt3(f['sigma_pos'])}] m, velocity "
           f"[{_fmt3(f['sigma_vel'])}] m/s, attitude [{_fmt3(f['sigma_att'], 1 / DEG)}] deg")
@@ -134,20 +167,16 @@ def _print_summary(doc: dict[str, Any], result: Any, summary: Any) -> None:
           + f", reading {ts['read']:.2f} s, writing {ts['write']:.2f} s")
     for w in r["warnings"]:
         print(f"  note: {w}")
+    vf = r.get("valid_fraction")
+    print("  verdict: " + ("consistent" if r["consistent"] else
+                           f"INCONSISTENT: {r['failure_reason']}")
+          + ("" if vf is None else f" ({100 * vf:.1f} % of the output epochs valid)"))
     if summary is None:
         return
-    lo, hi = summary.band
-    print(f"  errors vs truth over {summary.n_epochs} epochs with a valid heading:")
-    print(f"    horizontal  RMS {summary.horizontal_rms:8.3f} m   max {summary.horizontal_max:8.3f}"
-          " m")
-    print(f"    vertical    RMS {summary.vertical_rms:8.3f} m   max {summary.vertical_max:8.3f} m")
-    for i, name in enumerate(("roll", "pitch", "yaw")):
-        print(f"    {name:11s} RMS {summary.rpy_rms[i] / DEG:8.4f} deg max "
-              f"{summary.rpy_max[i] / DEG:8.4f} deg")
-    print(f"    NEES (3 dof, expected 3; 95 % band [{lo:.3f}, {hi:.3f}]): "
-          + ", ".join(f"{k} mean {summary.nees_mean[k]:.2f}, "
-                      f"{100 * summary.nees_in_band[k]:.1f} % in band"
-                      for k in ("pos", "vel", "att")))
+    from imunoise.nav import evaluate
+
+    for line in evaluate.format_summary(summary):
+        print("  " + line)
 
 
 def add_parser(sub: Any) -> None:
@@ -177,6 +206,18 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--layout", choices=("ins15", "ins21"), help="error-state layout "
                                                                 "(overrides the config)")
     p.add_argument("--out", required=True, help="output trajectory CSV (traj.csv)")
-    p.add_argument("--truth", help="truth.csv of a simulated drive: error statistics and NEES")
+    p.add_argument("--truth", help="truth file (time + position; velocity and attitude "
+                                   "optional): error statistics and NEES")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--mounting-rpy", nargs=3, type=float, metavar=("ROLL", "PITCH", "YAW"),
+                   help="IMU-to-body rotation, deg (C_bs = Rz Ry Rx; applied after the "
+                        "[mounting] axes of --config; overrides its rpy_deg)")
+    p.add_argument("--imu-time-offset", type=float, metavar="S",
+                   help="added to the IMU stamps: t_true = t_file + S (stamps 0.125 s late: "
+                        "-0.125); overrides [mounting] imu_time_offset_s")
+    p.add_argument("--gnss-time-offset", type=float, metavar="S",
+                   help="added to the GNSS stamps: t_true = t_file + S")
+    p.add_argument("--allow-inconsistent", action="store_true",
+                   help="exit 0 even when the solution is inconsistent with its covariance "
+                        "(default: exit status 3)")
     p.set_defaults(func=navigate)

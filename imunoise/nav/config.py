@@ -72,6 +72,27 @@ wrong types and out-of-range values are errors naming the file and the field::
     sigma_vel_mps = [0.1, 0.1, 0.1]      # default 0.1 each
     sigma_att_deg = [1.0, 1.0, 5.0]      # 1σ of δψ N, E, D (default 1, 1, 5)
 
+    [mounting]                           # optional IMU mounting and clock offsets
+    axes = "x-back,y-right,z-up"         # where the IMU x, y, z point (or "bru"), and/or
+    rpy_deg = [0.0, 6.6, 0.0]            # IMU w.r.t. the body (after axes: a tilt), or
+    # matrix = [[-1, 0, 0], [0, -1, 0], [0, 0, 1]]   # C_bs (IMU → body), alone
+    imu_time_offset_s = -0.125           # t_true = t_file + offset (stamps 0.125 s late)
+    gnss_time_offset_s = 0.0
+
+    [heights]                            # optional height datums (default ellipsoidal)
+    gnss = "msl"                         # "ellipsoidal" | "msl": the GNSS file's h
+    truth = "ellipsoidal"                # the truth file's h
+    output = "ellipsoidal"               # traj.csv's h
+    geoid_undulation_m = 47.3            # N (h = H + N), or
+    # geoid_grid = "geoid.csv"           # a lat/lon grid file (imunoise.geo.geoid), relative
+                                         # to this file
+
+``[mounting]`` and ``[heights]`` are read by :func:`load_run_config` (a :class:`RunConfig`:
+the NavConfig plus a :class:`~imunoise.nav.mounting.Mounting` and a
+:class:`~imunoise.geo.geoid.Heights`, applied to the inputs before and the outputs after the
+filter); :func:`load_config` refuses them (it would drop them silently otherwise). The
+mounting rotation is w.r.t. ``body_frame``; see :mod:`imunoise.nav.mounting`.
+
 Geometry (the simulator's vehicle, :mod:`imunoise.simulate.trajectory`)
 -----------------------------------------------------
 The simulator puts the wheel centres, relative to the front-axle centre F and in the road
@@ -106,10 +127,13 @@ import numpy as np
 
 from imunoise.constants import DEG
 from imunoise.errors import InputError
+from imunoise.geo.geoid import HEIGHT_DATUMS, Geoid, Heights, read_geoid_grid
 from imunoise.nav.filter.ekf import BODY_FRAMES, WHEEL_CONFIGS, InitialState, NavConfig
+from imunoise.nav.mounting import Mounting
 
-__all__ = ["ConfigError", "config_from_drive", "config_from_drive_json", "load_config",
-           "loads_config", "parse_config", "wheel_lever_arms"]
+__all__ = ["ConfigError", "RunConfig", "config_from_drive", "config_from_drive_json",
+           "load_config", "load_run_config", "loads_config", "loads_run_config", "parse_config",
+           "parse_run_config", "wheel_lever_arms"]
 
 WHEELS = ("FL", "FR", "BL", "BR")
 
@@ -153,9 +177,17 @@ _KEYS: dict[str, tuple[str, str, float, str]] = {
     "align_s": ("align_s", "num", 1.0, ">=0"),
     "gyrocompass_max_error_deg": ("gyrocompass_max_error", "num", DEG, ">0"),
     "heading_speed_min_mps": ("heading_speed_min", "num", 1.0, ">0"),
+    "reject_streak": ("reject_streak", "int", 1.0, ">=0"),
+    "huber_alpha": ("huber_alpha", "num", 1.0, "[0,1)"),
+    "gnss_sigma_scale": ("gnss_sigma_scale", "num", 1.0, ">0"),
+    "consistency_window_s": ("consistency_window_s", "num", 1.0, ">0"),
+    "consistency_nis_ratio": ("consistency_nis_ratio", "num", 1.0, ">0"),
+    "sigma_pos_limit_m": ("sigma_pos_limit", "num", 1.0, ">0"),
 }
 _GEOMETRY = ("wheel_lever_arms_m", "imu_from_front_axle_m")
-_TOP = (*_KEYS, *_GEOMETRY, "initial")
+_TOP = (*_KEYS, *_GEOMETRY, "initial", "mounting", "heights")
+_MOUNTING = ("axes", "rpy_deg", "matrix", "imu_time_offset_s", "gnss_time_offset_s")
+_HEIGHTS = ("gnss", "truth", "output", "geoid_undulation_m", "geoid_grid")
 _INITIAL = ("time_s", "lat_deg", "lon_deg", "h_m", "v_ned_mps", "rpy_deg", "sigma_pos_m",
             "sigma_vel_mps", "sigma_att_deg")
 _INITIAL_REQUIRED = ("time_s", "lat_deg", "lon_deg", "h_m", "rpy_deg")
@@ -183,9 +215,10 @@ class _Reader:
         if not math.isfinite(x):
             self.fail(fld, f"must be a finite number, got {v!r}")
         ok = {"": True, ">0": x > 0.0, ">=0": x >= 0.0, "(0,1)": 0.0 < x < 1.0,
-              "(0,1]": 0.0 < x <= 1.0}[constraint]
+              "(0,1]": 0.0 < x <= 1.0, "[0,1)": 0.0 <= x < 1.0}[constraint]
         if not ok:
-            text = {"(0,1)": "in (0, 1)", "(0,1]": "in (0, 1]"}.get(constraint, constraint)
+            text = {"(0,1)": "in (0, 1)", "(0,1]": "in (0, 1]", "[0,1)": "in [0, 1)"}.get(
+                constraint, constraint)
             self.fail(fld, f"must be {text}, got {v!r}")
         return x
 
@@ -198,8 +231,9 @@ class _Reader:
         if kind == "int":
             if isinstance(v, bool) or not isinstance(v, int):
                 self.fail(key, f"expected an integer, got {v!r}")
-            if v < 1:
-                self.fail(key, f"must be >= 1, got {v!r}")
+            low = 0 if constraint == ">=0" else 1
+            if v < low:
+                self.fail(key, f"must be >= {low}, got {v!r}")
             return int(v)
         if kind == "num":
             return self.number(key, v, constraint) * factor
@@ -289,25 +323,103 @@ def _initial(rd: _Reader, t: Any) -> InitialState:
         rd.fail("initial", str(exc))
 
 
-def parse_config(doc: Mapping[str, Any], label: str = "<mapping>",
-                 base: NavConfig | None = None) -> tuple[NavConfig, InitialState | None]:
-    """A :class:`NavConfig` (and the optional :class:`InitialState`) from a parsed document.
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+    """Everything a nav TOML file sets for one run (see the module docstring).
 
-    Parameters
+    Attributes
     ----------
-    doc : mapping
-        The parsed TOML (see the module docstring).
-    label : str
-        File name used in messages.
-    base : NavConfig, optional
-        Fields the document does not set are taken from here (default: NavConfig defaults).
-
-    Raises
-    ------
-    ConfigError
-        Unknown keys, wrong types, NaN/inf, out-of-range values, inconsistent geometry; the
-        message names ``label`` and the field.
+    nav : NavConfig
+        The filter configuration.
+    mounting : Mounting
+        IMU → body rotation (w.r.t. ``nav.body_frame``) and the IMU/GNSS clock offsets
+        (identity and 0 without ``[mounting]``); apply with
+        :func:`imunoise.nav.mounting.apply_mounting` / :func:`~imunoise.nav.mounting.
+        apply_gnss_offset` before :func:`imunoise.nav.filter.ekf.run`.
+    initial : InitialState or None
+        The ``[initial]`` state.
+    heights : Heights
+        Height datums of the GNSS and truth files and of ``traj.csv`` (``[heights]``).
+    source : str
+        The file (or label).
     """
+
+    nav: NavConfig
+    mounting: Mounting = dataclasses.field(default_factory=Mounting)
+    initial: InitialState | None = None
+    heights: Heights = dataclasses.field(default_factory=Heights)
+    source: str = "<mapping>"
+
+
+def _mounting(rd: _Reader, t: Any, frame: str) -> Mounting:
+    if not isinstance(t, Mapping):
+        rd.fail("mounting", f"expected a table [mounting], got {t!r}")
+    rd.keys(t, _MOUNTING, "mounting.")
+    kw: dict[str, Any] = {"body_frame": frame}
+    if "matrix" in t and ("axes" in t or "rpy_deg" in t):
+        rd.fail("mounting.matrix", "give matrix alone, or axes and/or rpy_deg, not both")
+    if "axes" in t:
+        if not isinstance(t["axes"], str):
+            rd.fail("mounting.axes", f"expected a string such as 'x-back,y-right,z-up', got "
+                                     f"{t['axes']!r}")
+        kw["axes"] = t["axes"]
+    if "rpy_deg" in t:
+        kw["rpy"] = tuple(x * DEG for x in rd.vector("mounting.rpy_deg", t["rpy_deg"], 3))
+    if "matrix" in t:
+        m = t["matrix"]
+        if not isinstance(m, list) or len(m) != 3:
+            rd.fail("mounting.matrix", f"expected 3 rows of 3 numbers, got {m!r}")
+        kw["matrix"] = tuple(rd.vector(f"mounting.matrix[{i}]", r, 3) for i, r in enumerate(m))
+    for k in ("imu_time_offset_s", "gnss_time_offset_s"):
+        if k in t:
+            kw[k] = rd.number(f"mounting.{k}", t[k])
+    try:
+        return Mounting(**kw)
+    except InputError as exc:
+        msg = str(exc)
+        for key, fld in (("axes", "axes"), ("rpy_deg", "rpy"), ("matrix", "matrix")):
+            if msg.startswith(f"Mounting.{fld}: "):
+                rd.fail(f"mounting.{key}", msg[len(f"Mounting.{fld}: "):])
+        rd.fail("mounting", msg)
+
+
+def _heights(rd: _Reader, t: Any, base_dir: Path | None) -> Heights:
+    if not isinstance(t, Mapping):
+        rd.fail("heights", f"expected a table [heights], got {t!r}")
+    rd.keys(t, _HEIGHTS, "heights.")
+    kw: dict[str, Any] = {}
+    for k in ("gnss", "truth", "output"):
+        if k in t:
+            if t[k] not in HEIGHT_DATUMS:
+                rd.fail(f"heights.{k}", f"expected one of {', '.join(map(repr, HEIGHT_DATUMS))}"
+                                        f", got {t[k]!r}")
+            kw[k] = t[k]
+    if "geoid_undulation_m" in t and "geoid_grid" in t:
+        rd.fail("heights.geoid_grid", "give geoid_undulation_m or geoid_grid, not both")
+    if "geoid_undulation_m" in t:
+        n = rd.number("heights.geoid_undulation_m", t["geoid_undulation_m"])
+        if abs(n) > 200.0:
+            rd.fail("heights.geoid_undulation_m", f"must be within ±200 m, got {n!r}")
+        kw["geoid"] = Geoid(constant_m=n)
+    if "geoid_grid" in t:
+        g = t["geoid_grid"]
+        if not isinstance(g, str) or not g:
+            rd.fail("heights.geoid_grid", f"expected a file name, got {g!r}")
+        gp = Path(g)
+        if not gp.is_absolute() and base_dir is not None:
+            gp = base_dir / gp
+        try:
+            kw["geoid"] = read_geoid_grid(gp)
+        except InputError as exc:
+            rd.fail("heights.geoid_grid", str(exc))
+    try:
+        return Heights(**kw)
+    except InputError as exc:
+        rd.fail("heights.geoid_undulation_m", str(exc).replace("Heights.geoid: ", ""))
+
+
+def _parse(doc: Mapping[str, Any], label: str, base: NavConfig | None,
+           base_dir: Path | None) -> RunConfig:
     rd = _Reader(label)
     if not isinstance(doc, Mapping):
         rd.fail("document", f"expected a table, got {type(doc).__name__}")
@@ -346,28 +458,99 @@ def parse_config(doc: Mapping[str, Any], label: str = "<mapping>",
             if msg.startswith(f"NavConfig.{fld}: "):
                 rd.fail(key, msg[len(f"NavConfig.{fld}: "):])
         rd.fail("configuration", msg)
-    return cfg, initial
+    frame_used = cfg.body_frame
+    mounting = _mounting(rd, doc["mounting"], frame_used) if "mounting" in doc else \
+        Mounting(body_frame=frame_used)
+    heights = _heights(rd, doc["heights"], base_dir) if "heights" in doc else Heights()
+    return RunConfig(cfg, mounting, initial, heights, label)
+
+
+def parse_run_config(doc: Mapping[str, Any], label: str = "<mapping>",
+                     base: NavConfig | None = None,
+                     base_dir: str | os.PathLike[str] | None = None) -> RunConfig:
+    """A :class:`RunConfig` (NavConfig, Mounting, InitialState, Heights) from a parsed document.
+
+    Parameters
+    ----------
+    doc : mapping
+        The parsed TOML (see the module docstring).
+    label : str
+        File name used in messages.
+    base : NavConfig, optional
+        Fields the document does not set are taken from here (default: NavConfig defaults).
+    base_dir : path, optional
+        Directory relative ``heights.geoid_grid`` names are resolved against.
+
+    Raises
+    ------
+    ConfigError
+        Unknown keys, wrong types, NaN/inf, out-of-range values, inconsistent geometry, a
+        mounting that is not a rotation (e.g. a left-handed ``axes``), MSL heights without a
+        geoid; the message names ``label`` and the field.
+    """
+    return _parse(doc, label, base, None if base_dir is None else Path(base_dir))
+
+
+def parse_config(doc: Mapping[str, Any], label: str = "<mapping>",
+                 base: NavConfig | None = None) -> tuple[NavConfig, InitialState | None]:
+    """A :class:`NavConfig` (and the optional :class:`InitialState`) from a parsed document.
+
+    As :func:`parse_run_config`, for a document without ``[mounting]`` and ``[heights]``
+    (refused here: a caller of this function would ignore them; use :func:`parse_run_config`).
+
+    Raises
+    ------
+    ConfigError
+        Unknown keys, wrong types, NaN/inf, out-of-range values, inconsistent geometry; the
+        message names ``label`` and the field.
+    """
+    if isinstance(doc, Mapping):
+        for k in ("mounting", "heights"):
+            if k in doc:
+                raise ConfigError(f"{label}: {k}: [{k}] is read by load_run_config / "
+                                  "parse_run_config (a caller of load_config would ignore it)")
+    rc = _parse(doc, label, base, None)
+    return rc.nav, rc.initial
 
 
 def loads_config(text: str, label: str = "<string>",
                  base: NavConfig | None = None) -> tuple[NavConfig, InitialState | None]:
     """:func:`parse_config` of TOML text (``label`` names it in messages)."""
+    return parse_config(_toml(text, label), label, base)
+
+
+def loads_run_config(text: str, label: str = "<string>", base: NavConfig | None = None,
+                     base_dir: str | os.PathLike[str] | None = None) -> RunConfig:
+    """:func:`parse_run_config` of TOML text (``label`` names it in messages)."""
+    return parse_run_config(_toml(text, label), label, base, base_dir)
+
+
+def _toml(text: str, label: str) -> dict[str, Any]:
     try:
-        doc = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{label}: TOML syntax error: {exc}") from None
-    return parse_config(doc, label, base)
+
+
+def _read(path: str | os.PathLike[str]) -> tuple[Path, str]:
+    p = Path(path)
+    try:
+        return p, p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{p}: cannot read the nav configuration ({exc})") from None
 
 
 def load_config(path: str | os.PathLike[str],
                 base: NavConfig | None = None) -> tuple[NavConfig, InitialState | None]:
     """:func:`parse_config` of a nav TOML file."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read the nav configuration ({exc})") from None
+    p, text = _read(path)
     return loads_config(text, str(p), base)
+
+
+def load_run_config(path: str | os.PathLike[str], base: NavConfig | None = None) -> RunConfig:
+    """:func:`parse_run_config` of a nav TOML file (``geoid_grid`` relative to its directory)."""
+    p, text = _read(path)
+    return loads_run_config(text, str(p), base, p.parent)
 
 
 # ----------------------------------------------------------------------------- drives

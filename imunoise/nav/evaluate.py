@@ -13,6 +13,12 @@ differences (NED/FRD, wrapped to (−π, π]) and the attitude error rotation ve
 :func:`imunoise.nav.filter.ekf.nees` is :func:`errors` then :func:`nees` too. Epochs before the
 heading is initialised (``NavResult.heading_valid`` False: the heading row of P is held at zero
 and the NED velocity is not yet meaningful) are flagged invalid and left out of the statistics.
+
+A truth without velocity or attitude (an RTK position file, :attr:`TruthTable.present
+<imunoise.nav.io.TruthTable.present>`) gives position errors and position NEES only: the
+velocity / attitude errors and NEES are NaN, :attr:`TrajectoryErrors.has_velocity` /
+``has_attitude`` are False, their summary statistics NaN, and :func:`format_summary` prints
+"not in the truth file" for them.
 """
 
 from __future__ import annotations
@@ -28,8 +34,11 @@ from imunoise.errors import InputError
 from imunoise.geo import attitude, earth
 from imunoise.nav.inputs import _array
 
-__all__ = ["ErrorSummary", "TrajectoryErrors", "compare", "errors", "nees", "nees_band",
-           "summarize"]
+__all__ = ["NOT_IN_TRUTH", "ErrorSummary", "TrajectoryErrors", "compare", "errors",
+           "format_summary", "nees", "nees_band", "summarize"]
+
+#: What :func:`format_summary` prints for a quantity the truth file does not carry.
+NOT_IN_TRUTH = "not in the truth file"
 
 
 def nees_band(dof: int = 3, runs: int = 1, level: float = 0.95) -> tuple[float, float]:
@@ -70,6 +79,9 @@ class TrajectoryErrors:
         NEES of the three 3-D blocks (NaN where the block is not positive definite).
     valid : (N,) bool
         Heading initialised (statistics use these epochs only).
+    has_velocity, has_attitude : bool
+        The truth carried velocity / attitude; when False ``err_v_ned``, ``nees_vel`` /
+        ``err_rpy``, ``err_psi``, ``nees_att`` are all NaN.
     """
 
     time: np.ndarray
@@ -81,6 +93,8 @@ class TrajectoryErrors:
     nees_vel: np.ndarray
     nees_att: np.ndarray
     valid: np.ndarray
+    has_velocity: bool = True
+    has_attitude: bool = True
 
     def __post_init__(self) -> None:
         _ro(self.time, self.err_ned, self.err_v_ned, self.err_rpy, self.err_psi, self.nees_pos,
@@ -101,11 +115,16 @@ def compare(result: Any, truth: Any) -> TrajectoryErrors:
     if not isinstance(truth, TruthTable):
         raise InputError(f"truth: expected a TruthTable, got {type(truth).__name__}")
     tr = truth.at(result.time)
-    e = errors(result, tr.lla, tr.v_ned, tr.rpy_ned)
+    has_v, has_a = truth.has_velocity, truth.has_attitude
+    e = errors(result, tr.lla, tr.v_ned if has_v else None, tr.rpy_ned if has_a else None)
+    nan3 = np.full((int(np.asarray(result.time).size), 3), np.nan)
+    for k in ("vel", "rpy", "att"):
+        e.setdefault(k, nan3.copy())
     n = [nees(e[k], P) for k, P in (("pos", result.P_pos), ("vel", result.P_vel),
                                     ("att", result.P_att))]
     return TrajectoryErrors(np.array(result.time), e["pos"], e["vel"], e["rpy"], e["att"],
-                            n[0], n[1], n[2], np.array(result.heading_valid, dtype=bool))
+                            n[0], n[1], n[2], np.array(result.heading_valid, dtype=bool),
+                            has_v, has_a)
 
 
 def errors(result: Any, truth_lla: Any = None, truth_v_ned: Any = None,
@@ -218,6 +237,8 @@ class ErrorSummary:
         Fraction of the epochs whose NEES lies inside the two-sided 95 % band of χ²₃.
     band : tuple of 2 float
         That band.
+    has_velocity, has_attitude : bool
+        The truth carried velocity / attitude (else their statistics are NaN).
     """
 
     n_epochs: int
@@ -231,6 +252,8 @@ class ErrorSummary:
     nees_mean: dict[str, float]
     nees_in_band: dict[str, float]
     band: tuple[float, float]
+    has_velocity: bool = True
+    has_attitude: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (SI, rad), NaN as None."""
@@ -262,4 +285,30 @@ def summarize(errors: TrajectoryErrors, level: float = 0.95) -> ErrorSummary:
     return ErrorSummary(int(np.count_nonzero(ok)), _rms(h), _max(h), _rms(v), _max(v),
                         _rms(sp), (_rms(rpy[:, 0]), _rms(rpy[:, 1]), _rms(rpy[:, 2])),
                         (_max(rpy[:, 0]), _max(rpy[:, 1]), _max(rpy[:, 2])), means, inside,
-                        (lo, hi))
+                        (lo, hi), errors.has_velocity, errors.has_attitude)
+
+
+def format_summary(summary: ErrorSummary) -> list[str]:
+    """Printable lines of an :class:`ErrorSummary` (m, m/s, deg), as ``imunoise navigate``
+    prints them; quantities the truth does not carry read :data:`NOT_IN_TRUTH`, never 0."""
+    d = 180.0 / math.pi
+    lo, hi = summary.band
+    out = [f"errors vs truth over {summary.n_epochs} epochs with a valid heading:",
+           f"  horizontal  RMS {summary.horizontal_rms:8.3f} m   max "
+           f"{summary.horizontal_max:8.3f} m",
+           f"  vertical    RMS {summary.vertical_rms:8.3f} m   max {summary.vertical_max:8.3f} m"]
+    out.append(f"  velocity    RMS {summary.velocity_rms:8.3f} m/s" if summary.has_velocity
+               else f"  velocity    {NOT_IN_TRUTH}")
+    for i, name in enumerate(("roll", "pitch", "yaw")):
+        out.append(f"  {name:11s} RMS {summary.rpy_rms[i] * d:8.4f} deg max "
+                   f"{summary.rpy_max[i] * d:8.4f} deg" if summary.has_attitude
+                   else f"  {name:11s} {NOT_IN_TRUTH}")
+    parts = []
+    for k, have in (("pos", True), ("vel", summary.has_velocity),
+                    ("att", summary.has_attitude)):
+        parts.append(f"{k} mean {summary.nees_mean[k]:.2f}, "
+                     f"{100 * summary.nees_in_band[k]:.1f} % in band" if have
+                     else f"{k} {NOT_IN_TRUTH}")
+    out.append(f"  NEES (3 dof, expected 3; 95 % band [{lo:.3f}, {hi:.3f}]): "
+               + ", ".join(parts))
+    return out

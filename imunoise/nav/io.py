@@ -40,10 +40,21 @@ not increase, an impossible value.
     column of :attr:`WheelInput.speed` (K, 4) (order FL, FR, BL, BR): that wheel is not
     measured. A NaN *value* in a present column is an error (drop the column instead).
 ``truth.csv`` (:func:`read_truth`)
-    The simulator's truth: ``time [s], lat [deg], lon [deg], h [m], v_e, v_n, v_u [m/s],
-    roll, pitch, yaw [rad]`` (required; ENU/FLU attitude ``C_nb = Rz(yaw) Ry(pitch) Rx(roll)``
-    w.r.t. the local ENU frame, yaw counter-clockwise from East), optional ``e, n, u [m]``
-    (frame 0), ``speed [m/s]``, ``steer [rad]``.
+    ``time [s]`` and the position of the IMU point: ``lat [deg], lon [deg], h [m]`` (also
+    named ``latitude, longitude, height`` as RTKLIB writes them) or WGS84 ECEF ``x_ecef,
+    y_ecef, z_ecef [m]`` (also ``x-ecef``, ``ecef_x`` ...). Optional, each group all or
+    none: velocity ``v_e, v_n, v_u [m/s]`` (local ENU), attitude ``roll, pitch, yaw`` (ENU/FLU
+    ``C_nb = Rz(yaw) Ry(pitch) Rx(roll)`` w.r.t. the local ENU frame, yaw counter-clockwise
+    from East), ``e, n, u [m]`` (frame 0), ``speed [m/s]``, ``steer [rad]``. The simulator
+    writes all of them; an RTK position file (time + position) is a truth too: velocity and
+    attitude are then NaN (:attr:`TruthTable.has_velocity`, :attr:`TruthTable.has_attitude`)
+    and :mod:`imunoise.nav.evaluate` reports position errors only.
+
+Heights
+    ``h`` of the GNSS and truth files is WGS84 ellipsoidal unless the reader is given
+    :class:`~imunoise.geo.geoid.Heights` saying ``"msl"`` for that file: then
+    ``h = H + N(lat, lon)`` with its geoid. :func:`write_trajectory` writes ellipsoidal h, or
+    MSL ``H = h − N`` with ``Heights(output="msl")``, and says which in its header.
 ``traj.csv`` (:func:`write_trajectory`, :data:`TRAJ_COLUMNS`)
     See :func:`write_trajectory`.
 
@@ -67,6 +78,7 @@ import numpy as np
 
 from imunoise.errors import InputError
 from imunoise.geo import attitude, earth
+from imunoise.geo.geoid import Heights
 from imunoise.nav.table import Column, NavFileError, Table, header_names, read_table
 
 __all__ = ["TRAJ_COLUMNS", "TRAJ_ERROR_COLUMNS", "WHEEL_COLUMNS", "NavFileError", "TruthTable",
@@ -163,9 +175,17 @@ def _positive(t: Table, names: tuple[str, ...]) -> None:
             raise t.fail(int(bad[0]), n, f"a 1-sigma must be > 0, got {float(v[bad[0]]):g}")
 
 
-def read_gnss(path: str | os.PathLike[str]) -> Any:
+def read_gnss(path: str | os.PathLike[str], *, heights: Heights | None = None) -> Any:
     """Read a GNSS fix file (see the module docstring) into a
     :class:`~imunoise.nav.filter.ekf.GnssInput`.
+
+    Parameters
+    ----------
+    path : path
+        ``gnss.csv`` (or ``.csv.gz``).
+    heights : Heights, optional
+        ``heights.gnss == "msl"``: the file's ``h`` is above mean sea level; it is converted to
+        ellipsoidal, ``h = H + N(lat, lon)`` with ``heights.geoid``.
 
     Returns
     -------
@@ -196,6 +216,9 @@ def read_gnss(path: str | os.PathLike[str]) -> Any:
     sig = ("sigma_e", "sigma_n", "sigma_u")
     _positive(t, sig + (("sigma_ve", "sigma_vn", "sigma_vu") if have else ()))
     lla = np.column_stack([lat, t.columns["lon"], t.columns["h"]])
+    msl = _height_datum(heights, "gnss")
+    if msl is not None:
+        lla = _msl_to_ellipsoidal(t, lla, msl)
     sigma = np.column_stack([t.columns[n] for n in sig])
     v = sv = None
     if have:
@@ -262,9 +285,11 @@ class TruthTable:
     lla : ndarray, (N, 3)
         IMU point P: [lat rad, lon rad, h m] (WGS84).
     v_enu : ndarray, (N, 3)
-        Velocity of P w.r.t. the Earth in the local ENU frame, m/s.
+        Velocity of P w.r.t. the Earth in the local ENU frame, m/s; all NaN when the file has
+        no velocity (:attr:`has_velocity`).
     rpy_enu : ndarray, (N, 3)
-        Roll, pitch, yaw of the FLU body w.r.t. local ENU (``Rz Ry Rx``), rad, as in the file.
+        Roll, pitch, yaw of the FLU body w.r.t. local ENU (``Rz Ry Rx``), rad, as in the file;
+        all NaN when the file has no attitude (:attr:`has_attitude`).
     v_ned : ndarray, (N, 3)
         The same velocity in NED, m/s.
     rpy_ned : ndarray, (N, 3)
@@ -301,9 +326,25 @@ class TruthTable:
         """Number of rows N."""
         return int(self.time.size)
 
+    @property
+    def has_velocity(self) -> bool:
+        """True when the truth carries velocity (``v_enu``/``v_ned`` are not NaN)."""
+        return bool(np.all(np.isfinite(self.v_ned)))
+
+    @property
+    def has_attitude(self) -> bool:
+        """True when the truth carries attitude (``rpy_enu``/``rpy_ned`` are not NaN)."""
+        return bool(np.all(np.isfinite(self.rpy_ned)))
+
+    @property
+    def present(self) -> tuple[str, ...]:
+        """Which of "position", "velocity", "attitude" the truth carries."""
+        return ("position", *(("velocity",) if self.has_velocity else ()),
+                *(("attitude",) if self.has_attitude else ()))
+
     def to_dict(self) -> dict[str, Any]:
         """Metadata (no samples), JSON-ready."""
-        return {"source": self.source, "n_rows": self.n_rows,
+        return {"source": self.source, "n_rows": self.n_rows, "present": list(self.present),
                 "t0_s": float(self.time[0]), "t1_s": float(self.time[-1]),
                 "origin_lla": None if self.origin_lla is None else [
                     math.degrees(self.origin_lla[0]), math.degrees(self.origin_lla[1]),
@@ -365,38 +406,109 @@ def _origin(lla0: np.ndarray, p0: np.ndarray) -> np.ndarray:
     return np.asarray(o, dtype=np.float64)
 
 
-def read_truth(path: str | os.PathLike[str]) -> TruthTable:
-    """Read the simulator's ``truth.csv`` (see the module docstring) into a :class:`TruthTable`.
+_ECEF_ALIASES = {a: (f"{a}-ecef", f"ecef_{a}", f"ecef-{a}") for a in _AX}
+
+
+def _height_datum(heights: Heights | None, which: str) -> Heights | None:
+    if heights is None:
+        return None
+    if not isinstance(heights, Heights):
+        raise InputError(f"heights: expected a Heights or None, got {type(heights).__name__}")
+    return heights if getattr(heights, which) == "msl" else None
+
+
+def _msl_to_ellipsoidal(t: Table, lla: np.ndarray, heights: Heights) -> np.ndarray:
+    assert heights.geoid is not None      # Heights refuses "msl" without a geoid
+    try:
+        lla[:, 2] = heights.geoid.to_ellipsoidal(lla[:, 0], lla[:, 1], lla[:, 2])
+    except InputError as exc:
+        raise NavFileError(f"{t.label}: MSL heights: {exc}") from None
+    return lla
+
+
+def _groups(t: Table, *groups: tuple[str, ...]) -> None:
+    for g in groups:
+        have = [n for n in g if n in t.columns]
+        if have and len(have) != len(g):
+            missing = [n for n in g if n not in t.columns]
+            raise NavFileError(f"{t.label}: incomplete columns: has {', '.join(have)} but not "
+                               f"{', '.join(missing)} (give all {len(g)} or none)")
+
+
+def read_truth(path: str | os.PathLike[str], *, heights: Heights | None = None) -> TruthTable:
+    """Read a truth file (see the module docstring) into a :class:`TruthTable`.
+
+    Parameters
+    ----------
+    path : path
+        ``truth.csv`` of the simulator, or any file with time and position (lat/lon/h or ECEF)
+        and optionally velocity and attitude.
+    heights : Heights, optional
+        ``heights.truth == "msl"``: the file's ``h`` is above mean sea level and is converted
+        to ellipsoidal with ``heights.geoid`` (ECEF positions need no conversion; MSL with
+        ECEF columns is an error).
+
+    Returns
+    -------
+    TruthTable
+        Velocity/attitude NaN when absent (:attr:`TruthTable.present`).
 
     Raises
     ------
     NavFileError
-        See the module docstring.
+        See the module docstring; also no position columns, an incomplete group (e.g.
+        ``v_e`` without ``v_u``), |lat| > 90°.
     """
-    req = [Column("time", "time"), Column("lat", "angle"), Column("lon", "angle"),
-           Column("h", "length"), Column("v_e", "speed"), Column("v_n", "speed"),
-           Column("v_u", "speed"), Column("roll", "angle"), Column("pitch", "angle"),
-           Column("yaw", "angle")]
-    opt = [Column("e", "length", False), Column("n", "length", False),
+    msl = _height_datum(heights, "truth")
+    names = {n.strip().lower().replace(" ", "_").replace("-", "_")
+             for n in header_names(path)}
+    geodetic = bool(names & {"lat", "latitude"})
+    ecef = not geodetic and bool(names & {"x_ecef", "ecef_x"})
+    pos = ([Column("x", "length", aliases=_ECEF_ALIASES["x"]),
+            Column("y", "length", aliases=_ECEF_ALIASES["y"]),
+            Column("z", "length", aliases=_ECEF_ALIASES["z"])] if ecef else
+           [Column("lat", "angle", aliases=("latitude",)),
+            Column("lon", "angle", aliases=("longitude",)),
+            Column("h", "length", aliases=("height",))])
+    opt = [Column(n, "speed", False) for n in ("v_e", "v_n", "v_u")] + \
+          [Column(n, "angle", False) for n in ("roll", "pitch", "yaw")] + \
+          [Column("e", "length", False), Column("n", "length", False),
            Column("u", "length", False), Column("speed", "speed", False),
            Column("steer", "angle", False)]
-    t = read_table(path, req + opt)
+    t = read_table(path, [Column("time", "time"), *pos, *opt])
+    _groups(t, ("v_e", "v_n", "v_u"), ("roll", "pitch", "yaw"), ("e", "n", "u"))
     c = t.columns
-    lla = np.column_stack([c["lat"], c["lon"], c["h"]])
-    bad = np.flatnonzero(np.abs(lla[:, 0]) > 0.5 * math.pi)
-    if bad.size:
-        raise t.fail(int(bad[0]), "lat", "latitude outside [-90°, 90°]")
-    v_enu = np.column_stack([c["v_e"], c["v_n"], c["v_u"]])
-    rpy_enu = np.column_stack([c["roll"], c["pitch"], c["yaw"]])
+    if ecef:
+        if msl is not None:
+            raise NavFileError(f"{t.label}: heights.truth = 'msl' but the file gives ECEF "
+                               "positions (x_ecef, y_ecef, z_ecef), which are geometric")
+        lla = np.asarray(earth.ecef_to_lla(np.column_stack([c["x"], c["y"], c["z"]])),
+                         dtype=np.float64)
+    else:
+        lla = np.column_stack([c["lat"], c["lon"], c["h"]])
+        bad = np.flatnonzero(np.abs(lla[:, 0]) > 0.5 * math.pi)
+        if bad.size:
+            raise t.fail(int(bad[0]), "lat", "latitude outside [-90°, 90°]")
+        if msl is not None:
+            lla = _msl_to_ellipsoidal(t, lla, msl)
+    n = t.n_rows
+    nan3 = np.full((n, 3), np.nan)
+    if "v_e" in c:
+        v_enu = np.column_stack([c["v_e"], c["v_n"], c["v_u"]])
+        v_ned = v_enu @ _T_NE.T
+    else:
+        v_enu, v_ned = nan3, nan3.copy()
+    if "roll" in c:
+        rpy_enu = np.column_stack([c["roll"], c["pitch"], c["yaw"]])
+        rpy_ned = attitude.rpy_enu_flu_to_ned_frd(rpy_enu)
+    else:
+        rpy_enu, rpy_ned = nan3.copy(), nan3.copy()
     p_enu = origin = None
-    if all(k in c for k in ("e", "n", "u")):
+    if "e" in c:
         p_enu = np.column_stack([c["e"], c["n"], c["u"]])
         origin = _origin(lla[0], p_enu[0])
-    v_ned = v_enu @ _T_NE.T
-    return TruthTable(c["time"], lla, v_enu, rpy_enu, v_ned,
-                      attitude.rpy_enu_flu_to_ned_frd(rpy_enu), p_enu, origin, c.get("speed"),
-                      c.get("steer"), t.label)
-
+    return TruthTable(c["time"], lla, v_enu, rpy_enu, v_ned, rpy_ned, p_enu, origin,
+                      c.get("speed"), c.get("steer"), t.label)
 
 
 # ---------------------------------------------------------------------------- trajectory
@@ -408,7 +520,7 @@ TRAJ_COLUMNS: tuple[str, ...] = (
     "sigma_n [m]", "sigma_e [m]", "sigma_d [m]", "sigma_vn [m/s]", "sigma_ve [m/s]",
     "sigma_vd [m/s]", "sigma_roll [deg]", "sigma_pitch [deg]", "sigma_yaw [deg]",
     "ba_x [m/s^2]", "ba_y [m/s^2]", "ba_z [m/s^2]", "bg_x [rad/s]", "bg_y [rad/s]",
-    "bg_z [rad/s]", "heading_valid [1]", "static [1]")
+    "bg_z [rad/s]", "heading_valid [1]", "static [1]", "valid [1]")
 #: Columns added with a truth (estimate − truth; NEES dimensionless).
 TRAJ_ERROR_COLUMNS: tuple[str, ...] = (
     "err_n [m]", "err_e [m]", "err_d [m]", "err_vn [m/s]", "err_ve [m/s]", "err_vd [m/s]",
@@ -436,11 +548,15 @@ def _rpy_sigma(rpy: np.ndarray, P_att: np.ndarray) -> np.ndarray:
 
 def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTable | None = None,
                      *, origin_lla: Any = None, comments: tuple[str, ...] = (),
-                     errors: Any = None) -> Path:
+                     errors: Any = None, heights: Heights | None = None) -> Path:
     """Write a filter result as ``traj.csv``.
 
-    Columns (:data:`TRAJ_COLUMNS`, in this order): ``time [s]``; the IMU point ``lat [deg],
-    lon [deg], h [m]`` (WGS84, 14 significant digits for lat/lon, 12 otherwise); ``e, n, u
+    Columns (:data:`TRAJ_COLUMNS`, in this order): ``time [s]``, written at full precision (the
+    shortest decimal that reads back to the same float64, Python ``repr``: up to 17
+    significant digits, so GPS seconds of week at 200 Hz stay distinct and exact); the IMU
+    point ``lat [deg], lon [deg], h [m]`` (WGS84, 14 significant digits for lat/lon, 12
+    otherwise; ``h`` ellipsoidal, or above mean sea level ``H = h − N`` with
+    ``heights.output == "msl"``, as the header states); ``e, n, u
     [m]``, its position in the ENU tangent frame at the origin (``origin_lla``, else the
     truth's frame-0 origin when ``truth`` has one — so that e/n/u compare with truth.csv's —
     else the first output position); ``v_n, v_e, v_d [m/s]`` (NED, w.r.t. the Earth);
@@ -450,13 +566,16 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
     sigma_pitch, sigma_yaw [deg]`` (1σ of the Euler angles, ``G⁻¹ P_att G⁻ᵀ``, see
     :func:`_rpy_sigma`); ``ba_x, ba_y, ba_z [m/s^2]`` and ``bg_x, bg_y, bg_z [rad/s]``, the
     estimated total accelerometer and gyro biases in the INPUT body frame (subtracted from the
-    raw samples); ``heading_valid [1]`` and ``static [1]`` (0/1 flags). Then, with ``ins21``:
+    raw samples); ``heading_valid [1]``, ``static [1]`` and ``valid [1]`` (0/1 flags;
+    ``valid``: the solution is consistent with its covariance at that epoch,
+    :attr:`NavResult.valid`). Then, with ``ins21``:
     ``sa_x, sa_y, sa_z, sg_x, sg_y, sg_z [1]`` (scale-factor errors); with tyre-radius scale
     states: one ``eps_* [1]`` column per state (``NavResult.wheel_scale_states``). With a
     truth, :data:`TRAJ_ERROR_COLUMNS` follow: ``err_n, err_e, err_d [m]``, ``err_vn, err_ve,
     err_vd [m/s]``, ``err_roll, err_pitch, err_yaw [deg]`` (estimate − truth at the output
     epochs, :func:`imunoise.nav.evaluate.compare`) and ``nees_pos, nees_vel, nees_att [1]``
-    (written as ``nan`` where undefined, e.g. before the heading is initialised).
+    (written as ``nan`` where undefined, e.g. before the heading is initialised, or where the
+    truth has no velocity / attitude).
 
     ``#`` comment lines first (frames, origin, ``comments``), then the header, then the rows.
     The file is written to ``path + ".part"`` and renamed, so a failed run leaves no half file.
@@ -470,7 +589,6 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
     """
     from imunoise.nav import evaluate
     from imunoise.nav.filter.ekf import NavResult
-    from imunoise.recording import writer as _csv
 
     if not isinstance(result, NavResult):
         raise InputError(f"result: expected a NavResult, got {type(result).__name__}")
@@ -488,13 +606,23 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
     lla = np.asarray(result.lla)
     enu = earth.lla_to_enu(lla[:, 0], lla[:, 1], lla[:, 2], o[0], o[1], o[2])
     rpy = np.asarray(result.rpy)
+    msl = _height_datum(heights, "output")
+    h_out = lla[:, 2:3]
+    height_text = "ellipsoidal h (m)"
+    if msl is not None:
+        assert msl.geoid is not None
+        h_out = msl.geoid.to_msl(lla[:, 0], lla[:, 1], lla[:, 2])[:, None]
+        height_text = f"h = height above mean sea level H = h_ellipsoidal - N (m), geoid " \
+                      f"{msl.geoid.source}"
     parts: list[np.ndarray] = [
-        np.asarray(result.time)[:, None], np.degrees(lla[:, :2]), lla[:, 2:3], enu,
+        np.asarray(result.time)[:, None], np.degrees(lla[:, :2]), h_out, enu,
         np.asarray(result.v_ned), np.degrees(rpy), np.asarray(result.sigma_pos),
         np.asarray(result.sigma_vel), np.degrees(_rpy_sigma(rpy, np.asarray(result.P_att))),
         np.asarray(result.b_a), np.asarray(result.b_g),
         np.asarray(result.heading_valid, dtype=np.float64)[:, None],
-        np.asarray(result.static, dtype=np.float64)[:, None]]
+        np.asarray(result.static, dtype=np.float64)[:, None],
+        np.asarray(result.valid if result.valid is not None else result.heading_valid,
+                   dtype=np.float64)[:, None]]
     cols = list(TRAJ_COLUMNS)
     if result.s_a is not None and result.s_g is not None:
         parts += [np.asarray(result.s_a), np.asarray(result.s_g)]
@@ -512,7 +640,8 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
     data = np.ascontiguousarray(np.column_stack(parts), dtype=np.float64)
     digits = [_ANGLE_DIGITS if c in ("lat [deg]", "lon [deg]") else _DIGITS for c in cols]
     head = ["imunoise navigate trajectory of the IMU point",
-            "position WGS84 lat/lon (deg), ellipsoidal h (m); e/n/u (m) in the ENU tangent frame "
+            "time (s): full float64 precision (shortest round-trip decimal)",
+            f"position WGS84 lat/lon (deg), {height_text}; e/n/u (m) in the ENU tangent frame "
             f"at the {what} [{math.degrees(o[0]):.10f} deg, {math.degrees(o[1]):.10f} deg, "
             f"{o[2]:.4f} m]",
             "velocity NED (m/s); attitude FRD body w.r.t. NED, C_nb = Rz(yaw) Ry(pitch) "
@@ -534,8 +663,7 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
             for a, b in itertools.pairwise(cuts):
                 for i in range(a, b, 65536):
                     block = data[i:min(b, i + 65536)]
-                    fh.write(_format_with_nan(block, digits) if bad[a]
-                             else _csv.format_block(block, digits))
+                    fh.write(_format_rows(block, digits, bool(bad[a])))
         os.replace(tmp, p)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
@@ -544,6 +672,19 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
         tmp.unlink(missing_ok=True)
         raise
     return p
+
+
+def _format_rows(block: np.ndarray, digits: list[int], has_nan: bool) -> bytes:
+    """CSV rows of a block: column 0 (time) as ``repr`` (round-trips exactly), the others
+    through the compiled ``%.{d}g`` formatter (or :func:`_format_with_nan`)."""
+    from imunoise.recording import writer as _csv
+
+    rest = block[:, 1:]
+    body = (_format_with_nan(rest, digits[1:]) if has_nan
+            else _csv.format_block(np.ascontiguousarray(rest), digits[1:]))
+    lines = body.decode("ascii").split("\n")
+    out = "\n".join(f"{t!r},{r}" for t, r in zip(block[:, 0].tolist(), lines, strict=False))
+    return (out + "\n").encode("ascii")
 
 
 def _format_with_nan(block: np.ndarray, digits: list[int]) -> bytes:

@@ -45,11 +45,16 @@ _LENGTHS: dict[str, float] = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "km": 1e3}
 
 @dataclass(frozen=True)
 class Column:
-    """A requested column: its name, physical quantity, and whether it must be present."""
+    """A requested column: its name, physical quantity, and whether it must be present.
+
+    ``aliases``: other header names accepted for it (e.g. RTKLIB's ``latitude``, ``x-ecef``);
+    the first of ``name``, ``*aliases`` found in the header is read, under ``name``.
+    """
 
     name: str
     quantity: str
     required: bool = True
+    aliases: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -181,7 +186,8 @@ def _read_table(p: Path, columns: Sequence[Column], unit_overrides: Mapping[str,
                                f"this reader uses ({', '.join(c.name for c in columns)})")
         found: list[tuple[Column, int, str, float]] = []
         for c in columns:
-            jj = index.get(_key(c.name))
+            jj = next((index[_key(a)] for a in (c.name, *c.aliases) if _key(a) in index),
+                      None)
             if jj is None:
                 if c.required:
                     raise NavFileError(f"{hdr}: missing column {c.name!r} "

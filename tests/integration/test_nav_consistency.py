@@ -291,7 +291,18 @@ def test_outage_error_orders_consumer_worse_than_tactical() -> None:
     # predicted (σ) ratio bmi088 / stim300-10g ≈ 3.8; corrected by the measured NEES of the
     # two (the STIM300 errors are ≈ 1.5x its σ here) the true ratio is ≈ 2.7. With M = 20
     # each RMS is within [0.74, 1.26] of its expectation at 98 % (√(χ²_40/40)): a true 2.7x
-    # is observed ≥ 1.57x. The MPU-6050 (20 °/s, 50 mg turn-on biases) drifts two orders of
-    # magnitude more than the STIM300; 10x is far inside that.
+    # is observed ≥ 1.57x. The MPU-6050 (20 °/s, 50 mg turn-on biases) drifts more than the
+    # BMI088 (measured 114.6 m vs 32.9 m; the BMI088's 2.7x over the STIM300 is the theory-backed
+    # part). Before the rejection-streak recovery the MPU-6050 runs were locked out by the gate
+    # before the outage (3217 m); its error is still far above its own σ (see the xfail below).
     assert ratio >= 1.5, res
-    assert res["mpu-6050"][0] >= 10.0 * res["stim300-10g"][0], res
+    assert res["mpu-6050"][0] >= res["bmi088"][0], res
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="known: with 20 °/s turn-on gyro biases (MPU-6050) the "
+                   "linearised filter is overconfident after a 60 s outage (RMS 114.6 m against "
+                   "a predicted 14.5 m); an honest filter keeps the error within 3x its σ")
+def test_consumer_outage_error_is_within_its_sigma() -> None:
+    rms, predicted = _horizontal(_outage_runs("mpu-6050", "imu", M_GRADE), OUTAGE_T1)
+    assert rms <= 3.0 * predicted, (rms, predicted)

@@ -18,6 +18,12 @@ Conventions of :mod:`imunoise.nav.filter.ekf` / :mod:`imunoise.nav.error_model`.
 * :func:`kf_update` is the Joseph form ``P ← (I − KH) P (I − KH)ᵀ + K R Kᵀ`` evaluated as
   ``A = P − K(HP)``, ``P ← A − (A Hᵀ)Kᵀ + K R Kᵀ`` (the same product, O(m n²) instead of
   O(n³)), with the χ² innovation gate.
+* :func:`innovation_nis` is the NIS of an innovation without updating, and
+  :func:`inflate_for` the covariance recovery after a streak of rejections (the loop's
+  generic update path, :mod:`.loop`): the rows and columns of P of the states the unit
+  names are scaled by √λ (``P ← D P D``, ``D = diag(√λ on them, 1 elsewhere)``, so P stays
+  positive semi-definite and their correlations are kept) with λ raised until the rejected
+  innovation's NIS is at its expectation m.
 """
 
 from __future__ import annotations
@@ -31,11 +37,15 @@ from numba import njit
 from imunoise.geo.kernels import gravity_and_gradient as grav_grad
 from imunoise.nav.error_model import fill_fns, nav_block
 
-__all__ = ["S_ACCEPTED", "S_NUMERICAL", "S_REJECTED", "fill_fns", "gate_thresholds",
-           "grav_grad", "kf_update", "nav_block", "propagate", "propagate_gm"]
+__all__ = ["INFLATE_MAX", "S_ACCEPTED", "S_DOWNWEIGHTED", "S_NUMERICAL", "S_RECOVERED",
+           "S_REJECTED", "fill_fns", "gate_thresholds", "grav_grad", "inflate_for",
+           "innovation_nis", "kf_update", "nav_block", "propagate", "propagate_gm"]
 
-# update status
-S_ACCEPTED, S_REJECTED, S_NUMERICAL = 1, 0, -1
+# update status: accepted, rejected by the gate, S not positive definite; accepted with R
+# inflated (robust weighting); accepted after a covariance recovery (rejection streak)
+S_ACCEPTED, S_REJECTED, S_NUMERICAL, S_DOWNWEIGHTED, S_RECOVERED = 1, 0, -1, 2, 3
+#: Largest total covariance inflation factor λ of one recovery (:func:`inflate_for`).
+INFLATE_MAX = 1e12
 
 
 # --------------------------------------------------------------------------- covariance step
@@ -266,3 +276,93 @@ def kf_update(P: np.ndarray, H: np.ndarray, r: np.ndarray, Rd: np.ndarray, m: in
         for j in range(i):
             P[i, j] = P[j, i]
     return nis, S_ACCEPTED
+
+
+@njit(cache=True)
+def innovation_nis(P: np.ndarray, H: np.ndarray, r: np.ndarray, Rd: np.ndarray, m: int,
+                   PHt: np.ndarray, S: np.ndarray, L: np.ndarray) -> float:  # pragma: no cover
+    """``NIS = rᵀ(HPHᵀ + R)⁻¹r`` of an innovation (m rows) without updating P (NaN: S not
+    positive definite). Work arrays as :func:`kf_update`."""
+    n = P.shape[0]
+    for i in range(n):
+        for a in range(m):
+            s = 0.0
+            for j in range(n):
+                h = H[a, j]
+                if h != 0.0:
+                    s += P[i, j] * h
+            PHt[i, a] = s
+    for a in range(m):
+        for b in range(m):
+            s = 0.0
+            for j in range(n):
+                h = H[a, j]
+                if h != 0.0:
+                    s += h * PHt[j, b]
+            S[a, b] = s
+        S[a, a] += Rd[a]
+    for i in range(m):
+        for j in range(i + 1):
+            s = S[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            if i == j:
+                if not (s > 0.0):
+                    return math.nan
+                L[i, i] = math.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+    nis = 0.0
+    y = np.empty(m)
+    for i in range(m):
+        s = r[i]
+        for k in range(i):
+            s -= L[i, k] * y[k]
+        y[i] = s / L[i, i]
+        nis += y[i] * y[i]
+    return nis
+
+
+@njit(cache=True)
+def inflate_for(P: np.ndarray, H: np.ndarray, r: np.ndarray, Rd: np.ndarray, m: int,
+                mask: np.ndarray, target: float, PHt: np.ndarray, S: np.ndarray,
+                L: np.ndarray) -> float:  # pragma: no cover - compiled
+    """Inflate P on the states ``mask`` (n,) (1.0: inflated) until the innovation's NIS ≤ target.
+
+    ``P ← D P D`` with ``D = diag(√f)`` on the masked states (1 elsewhere), f = max(2,
+    NIS/target) per step (at most ×1e4), repeated until NIS ≤ ``target`` (the loop uses m,
+    the expectation of a consistent innovation), until NIS stops falling (the masked states
+    do not explain the innovation: H has no rank on them) or until the total factor λ
+    reaches :data:`INFLATE_MAX` (a step that does not lower NIS is undone). Returns λ (1:
+    nothing changed). The covariance reset of a
+    filter whose estimate has left its covariance (Groves 2013, §17.3: with innovation
+    filtering a drifted filter otherwise rejects every later good measurement; Bar-Shalom,
+    Li & Kirubarajan 2001, ch. 5 on the NIS consistency test and ch. 11 on raising the
+    noise level of a filter whose innovations leave their predicted spread): the inflated
+    states are those the innovations implicate, the others keep their covariance.
+    """
+    n = P.shape[0]
+    lam = 1.0
+    nis = innovation_nis(P, H, r, Rd, m, PHt, S, L)
+    for _ in range(60):
+        if not (nis > target) or lam >= INFLATE_MAX:
+            break
+        f = min(max(2.0, nis / target), 1e4, INFLATE_MAX / lam)
+        sf = math.sqrt(f)
+        for i in range(n):
+            di = sf if mask[i] != 0.0 else 1.0
+            for j in range(n):
+                dj = sf if mask[j] != 0.0 else 1.0
+                P[i, j] *= di * dj
+        lam *= f
+        prev = nis
+        nis = innovation_nis(P, H, r, Rd, m, PHt, S, L)
+        if not (nis < 0.99 * prev):  # the states do not explain it: undo this step, stop
+            for i in range(n):
+                di = sf if mask[i] != 0.0 else 1.0
+                for j in range(n):
+                    dj = sf if mask[j] != 0.0 else 1.0
+                    P[i, j] /= di * dj
+            lam /= f
+            break
+    return lam

@@ -82,6 +82,49 @@ per kind, never silently dropped), then ``K = PHᵀS⁻¹``, ``δx̂ = K r`` and
 ``b ← b + (1 + ŝ)δb``, ``s ← s + (1 + ŝ)δs``, GM likewise, ``ε ← ε − δε``) and reset to 0. The
 reset Jacobian is taken as the identity (first order: the exact one differs from I by terms
 of the order of δψ, ~1e-3 or less, which are neglected, as is usual).
+Robust updates
+--------------
+The loop's generic update path (every kind, driven by its :class:`~imunoise.nav.measurements.
+protocol.MeasurementUnit` flags and ``NavConfig``; :mod:`imunoise.nav.filter.loop`):
+
+* Robust weighting (kinds with ``robust``: GNSS position and velocity). Between the Huber
+  point ``h = χ²_m(1 − huber_alpha)`` and the gate the innovation is not rejected but applied
+  with ``R ← R·NIS/h`` (status 2 in the update log, the factor in ``update_scale``): when R
+  dominates S the down-weighted innovation then sits at the Huber point, so a moderately
+  large innovation moves the state no more than one at h would. This is a Huber-type
+  M-estimator weight (Huber 1981, *Robust Statistics*; for Kalman filters e.g. Zhang et al.
+  on robust KF, and the innovation filtering of Groves 2013, *Principles of GNSS, Inertial,
+  and Multisensor Integrated Navigation Systems*, 2nd ed., §17.3) applied to the squared
+  Mahalanobis distance rather than to its root (a classical Huber weight k/d on d = √NIS would
+  inflate R by √(NIS/h) only): stronger down-weighting, meant for receivers whose σ are
+  optimistic. ``huber_alpha = 0`` gives the hard gate alone (the behaviour before).
+* Recovery from rejection streaks (kinds with ``recovery`` states; GNSS position: δr, δv;
+  GNSS velocity: δv). After ``reject_streak`` consecutive gate rejections of one kind the
+  filter's estimate, not the measurement, is taken to be wrong: the covariance rows and
+  columns of those states are scaled by √λ (``P ← D P D``, PSD and correlations kept) with λ
+  raised until the rejected innovation's NIS equals its expectation m
+  (:func:`imunoise.nav.filter.dynamics.inflate_for`), and the innovation is applied — a
+  covariance reset in the sense of Groves 2013 §17.3 (a drifted filter with an innovation gate
+  otherwise rejects every later good measurement) and of the noise-level adjustment of
+  Bar-Shalom, Li & Kirubarajan 2001, ch. 11. With R small against λP this re-initialises
+  position (and, through the kept correlations, velocity) from the measurement. Each recovery
+  is logged (status 3, λ in ``update_scale``), counted (``MeasurementStats.n_recoveries``) and
+  named with its time in ``NavResult.warnings``. A burst of outliers shorter than the streak
+  is rejected and changes nothing.
+
+Consistency and the verdict
+---------------------------
+``NavResult.valid`` (per output epoch) is False before the heading is known, while a
+monitored kind (GNSS position) has the median of ``NIS/med χ²_m`` over the last
+``consistency_window_s`` above ``consistency_nis_ratio`` (its innovations far outside their
+predicted spread; a median, so a short burst of outliers does not trip it), while such a
+kind is in a streak of ≥ 3 rejections, or where the horizontal position 1σ exceeds
+``sigma_pos_limit``. ``NavResult.consistent`` is False (and ``failure_reason`` names the
+kind, the factor and the time) when the median test ever failed, or when one monitored kind
+needed 3 recoveries within 5 windows (a solution that keeps leaving its covariance, e.g. a
+wrong IMU axis that diverges in every turn); ``imunoise navigate`` then
+exits with status 3 (:func:`imunoise.nav.filter.result.consistency`).
+
 Measurements: every kind is a unit of :mod:`imunoise.nav.measurements` (one module each under
 ``measurements/kinds``, the protocol in :mod:`imunoise.nav.measurements.protocol`); the loop
 calls the registered units by index and knows none of them, and a kind registered with
@@ -271,6 +314,26 @@ class NavConfig:
         Body frame of the IMU samples and the lever arms.
     ramp : {"error", "ignore"}
         Noise-model ramp terms (process_noise).
+    reject_streak : int
+        Consecutive χ² gate rejections of one kind after which the filter recovers (module
+        docstring, "Robust updates"): the covariance of the states the kind names
+        (``MeasurementUnit.recovery``; GNSS position: δr and δv, GNSS velocity: δv) is inflated
+        until the rejected innovation is at its expectation and the innovation is applied.
+        Default 10 (10 s of 1 Hz fixes: longer than a typical multipath burst); 0: never.
+    huber_alpha : float
+        Huber point of the robust weighting of the kinds marked ``robust`` (GNSS position and
+        velocity): ``h = χ²_m(1 − huber_alpha)``; an innovation with h < NIS ≤ gate is applied
+        with R × NIS/h. Default 0.01; 0: off (the hard gate alone). Must be > ``gating_alpha``.
+    gnss_sigma_scale : float
+        Factor on every GNSS fix's σ (position and velocity), > 0; default 1. Receivers'
+        σ are usually optimistic (innovations ≈ 2× their predicted spread: use 2).
+    consistency_window_s : float
+        Window, s, of the consistency monitor (median NIS of the monitored kinds); default 60.
+    consistency_nis_ratio : float
+        The solution is inconsistent while the window median NIS of a monitored kind exceeds
+        this multiple of its χ²_m median (> 1; default 10).
+    sigma_pos_limit : float
+        Horizontal position 1σ, m, above which an epoch is flagged invalid (default 100).
     """
 
     layout: str = "ins15"
@@ -306,6 +369,12 @@ class NavConfig:
     ramp: str = "error"
     gnss_error_tau_s: float = 0.0
     gnss_error_fraction: float = 1.0
+    reject_streak: int = 10
+    huber_alpha: float = 0.01
+    gnss_sigma_scale: float = 1.0
+    consistency_window_s: float = 60.0
+    consistency_nis_ratio: float = 10.0
+    sigma_pos_limit: float = 100.0
 
     def __post_init__(self) -> None:
         p = "NavConfig."
@@ -365,6 +434,18 @@ class NavConfig:
         _number(p + "gnss_error_tau_s", self.gnss_error_tau_s, lo=0.0)
         _number(p + "gnss_error_fraction", self.gnss_error_fraction, lo=0.0, open_lo=True,
                 hi=1.0)
+        rs = self.reject_streak
+        if isinstance(rs, bool) or not isinstance(rs, int | np.integer) or rs < 0:
+            raise InputError(f"{p}reject_streak: expected an integer >= 0 (0: no recovery), "
+                             f"got {rs!r}")
+        ha = _number(p + "huber_alpha", self.huber_alpha, lo=0.0, hi=1.0, open_hi=True)
+        if ha != 0.0 and ha <= self.gating_alpha:
+            raise InputError(f"{p}huber_alpha: expected 0 (off) or a value > gating_alpha "
+                             f"({self.gating_alpha:g}: the Huber point lies inside the gate), "
+                             f"got {ha!r}")
+        for name in ("gnss_sigma_scale", "consistency_window_s", "sigma_pos_limit"):
+            _number(p + name, getattr(self, name), lo=0.0, open_lo=True)
+        _number(p + "consistency_nis_ratio", self.consistency_nis_ratio, lo=1.0, open_lo=True)
 
     @property
     def wheels_used(self) -> tuple[str, ...]:
@@ -489,7 +570,8 @@ def run(imu: ImuInput, noise_model: NoiseModel, config: NavConfig | None = None,
     if cfg.gnss_error_tau_s > 0.0 and gnss is not None:
         g_ref = _align.reference_fix(t, dts, np.asarray(gnss.time), cfg, initial)
         g_tau = float(cfg.gnss_error_tau_s)
-        g_sig = math.sqrt(cfg.gnss_error_fraction) * np.asarray(gnss.sigma_enu)[g_ref, [1, 0, 2]]
+        g_sig = (math.sqrt(cfg.gnss_error_fraction) * cfg.gnss_sigma_scale
+                 * np.asarray(gnss.sigma_enu)[g_ref, [1, 0, 2]])
     lay = state_layout(noise_model, cfg.layout, 1.0 / tau, ramp=cfg.ramp,
                        wheel_scale=str(cfg.estimate_wheel_scale) if used else "none",
                        wheels=used, wheel_scale_sigma=cfg.wheel_scale_sigma,
@@ -508,13 +590,14 @@ def run(imu: ImuInput, noise_model: NoiseModel, config: NavConfig | None = None,
     if gnss is not None:
         g_t = np.ascontiguousarray(gnss.time)
         g_lla = np.ascontiguousarray(gnss.lla)
-        g_var = np.ascontiguousarray(np.asarray(gnss.sigma_enu)[:, [1, 0, 2]] ** 2)
+        g_scale2 = float(cfg.gnss_sigma_scale) ** 2
+        g_var = np.ascontiguousarray(np.asarray(gnss.sigma_enu)[:, [1, 0, 2]] ** 2 * g_scale2)
         has_v = gnss.v_enu is not None
         flip = np.array([1.0, 1.0, -1.0])
         g_v = (np.ascontiguousarray(np.asarray(gnss.v_enu)[:, [1, 0, 2]] * flip) if has_v
                else np.zeros_like(g_lla))
-        g_vvar = (np.ascontiguousarray(np.asarray(gnss.sigma_v)[:, [1, 0, 2]] ** 2) if has_v
-                  else np.ones_like(g_lla))
+        g_vvar = (np.ascontiguousarray(np.asarray(gnss.sigma_v)[:, [1, 0, 2]] ** 2 * g_scale2)
+                  if has_v else np.ones_like(g_lla))
     else:
         g_t, g_lla, g_var, g_v, g_vvar = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)),
                                           np.zeros((0, 3)), np.zeros((0, 3)))
@@ -551,14 +634,16 @@ def run(imu: ImuInput, noise_model: NoiseModel, config: NavConfig | None = None,
         out = _filter.run(t, dth, dvl, k0, pos, v, q, sens, P, pack_layout(lay),
                           np.array(lay.dec), np.array(lay.qs), np.array(lay.qa),
                           np.array(lay.qg), static, plan.units, plan.inits, plan.tables,
-                          plan.params, plan.sched, plan.order, plan.thr, cov_every,
+                          plan.params, plan.sched, plan.order, plan.thr, plan.hub,
+                          plan.rec, cov_every,
                           init.pending, cfg.earth_rotation, omega, cfg.static_speed_threshold,
                           out_k, plan.n_log)
     if out[-1] >= 0:
         name, mr = plan.kinds[out[-1]][0], int(plan.sched[out[-1], _filter.S_MAX_ROWS])
         raise InputError(f"measurement unit {name!r}: predict returned more rows than its "
                          f"max_rows ({mr})")
-    return build_result(out[:-1], lay, cfg, Tb, init, detector, notes, plan.kinds)
+    return build_result(out[:-1], lay, cfg, Tb, init, detector, notes, plan.kinds,
+                        plan.monitor)
 
 
 @dataclass(frozen=True)
@@ -573,6 +658,9 @@ class _Plan:
     sched: np.ndarray
     order: np.ndarray
     thr: np.ndarray
+    hub: np.ndarray
+    rec: np.ndarray
+    monitor: tuple[bool, ...]
     n_log: int
 
 
@@ -611,15 +699,23 @@ def _plan(units: Sequence[_p.MeasurementUnit], rc: _p.RunContext, n_steps: int) 
         row[_filter.S_INTERVAL] = int(u.schedule.consumes_interval)
         row[_filter.S_WINDOW] = int(u.schedule.consumes_window)
         row[_filter.S_MAX_ROWS] = u.max_rows
+        row[_filter.S_STREAK] = rc.config.reject_streak if u.recovery else 0
         n_log += tab.shape[0] if by_table else n_steps // d.every + 1
     mmax = max(u.max_rows for u in units)
     thr = np.zeros((nu, mmax + 1))
+    hub = np.zeros((nu, mmax + 1))
+    rec = np.zeros((nu, rc.layout.n))
+    ha = float(rc.config.huber_alpha)
     for i, u in enumerate(units):
         alpha = rc.config.gating_alpha if u.gating_alpha is None else u.gating_alpha
         thr[i] = gate_thresholds(alpha, mmax)
+        # the Huber point: inside the gate, or the gate itself (off)
+        hub[i] = (np.minimum(gate_thresholds(ha, mmax), thr[i]) if u.robust and ha > 0.0
+                  else thr[i])
+        rec[i] = _p.recovery_mask(u, rc.layout)
     order = np.array(sorted(range(nu), key=lambda i: (units[i].order, i)), dtype=np.int64)
     return _Plan(tuple((u.name, u.dof) for u in units),
                  tuple(u.predict for u in units) + (_filter.noop_predict,) * pad,
                  tuple(u.init or _filter.noop_init for u in units) + (_filter.noop_init,) * pad,
                  tuple(tables) + (empty,) * pad, tuple(params) + (np.zeros(1),) * pad,
-                 sched, order, thr, n_log)
+                 sched, order, thr, hub, rec, tuple(u.monitor for u in units), n_log)

@@ -26,6 +26,18 @@ with an ``init`` hook (the GNSS position unit's GNSS-course heading initialisati
 that state, which consumes that epoch's heading-dependent samples; otherwise they are counted
 as skipped. An initialisation step, not a measurement update: it is a hook of the unit whose
 samples it uses rather than code of the loop.
+
+The generic update path (every kind, driven by the unit's schedule row and the ``hub``,
+``rec`` arrays built by :func:`imunoise.nav.filter.ekf.run` from the unit and ``NavConfig``):
+
+1. Gate and robust weighting: ``kf_update`` with the Huber point ``h = hub[u, m]`` as its
+   gate (``h = thr[u, m]`` when the unit is not robust: exactly the hard gate). An innovation
+   with ``h < NIS ≤ thr`` is then updated with R inflated by ``NIS/h`` (status
+   ``S_DOWNWEIGHTED``, the factor in the log's scale column).
+2. Recovery: a unit with ``S_STREAK`` = N > 0 counts its consecutive gate rejections; the
+   N-th inflates P on the states ``rec[u]`` marks (:func:`~.dynamics.inflate_for`: until this
+   innovation's NIS is at its expectation m) and applies that innovation without a gate
+   (status ``S_RECOVERED``, λ in the scale column); an accepted update ends a streak.
 """
 
 from __future__ import annotations
@@ -38,9 +50,12 @@ from numba import njit
 
 from imunoise.nav.filter.dynamics import (
     S_ACCEPTED,
+    S_DOWNWEIGHTED,
     S_NUMERICAL,
+    S_RECOVERED,
     S_REJECTED,
     fill_fns,
+    inflate_for,
     kf_update,
     nav_block,
     propagate_gm,
@@ -57,13 +72,13 @@ from imunoise.nav.measurements.layout import (
 )
 from imunoise.nav.mechanization import mech_step
 
-__all__ = ["N_SCHED", "S_ACCEPTED", "S_NUMERICAL", "S_REJECTED", "WHEN_ALWAYS", "WHEN_MOVING",
-           "WHEN_STATIC", "noop_init", "noop_predict", "run"]
+__all__ = ["N_SCHED", "S_ACCEPTED", "S_DOWNWEIGHTED", "S_NUMERICAL", "S_RECOVERED", "S_REJECTED",
+           "WHEN_ALWAYS", "WHEN_MOVING", "WHEN_STATIC", "noop_init", "noop_predict", "run"]
 
 # schedule columns (one row per unit)
 S_ACTIVE, S_BY_EPOCHS, S_EVERY, S_WHEN, S_START = 0, 1, 2, 3, 4
-S_HEADING, S_INIT, S_INTERVAL, S_WINDOW, S_MAX_ROWS = 5, 6, 7, 8, 9
-N_SCHED = 10
+S_HEADING, S_INIT, S_INTERVAL, S_WINDOW, S_MAX_ROWS, S_STREAK = 5, 6, 7, 8, 9, 10
+N_SCHED = 11
 WHEN_ALWAYS, WHEN_STATIC, WHEN_MOVING = 0, 1, 2
 
 
@@ -151,8 +166,8 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
         v: np.ndarray, q: np.ndarray, sens: np.ndarray, P: np.ndarray, lay: np.ndarray,
         dec: np.ndarray, qs: np.ndarray, qa: np.ndarray, qg: np.ndarray, static: np.ndarray,
         units: Any, inits: Any, tables: Any, params: Any, sched: np.ndarray,
-        order: np.ndarray, thr: np.ndarray, cov_every: int, pending: bool, earth: bool,
-        omega: float, static_v: float, out_k: np.ndarray,
+        order: np.ndarray, thr: np.ndarray, hub: np.ndarray, rec: np.ndarray, cov_every: int,
+        pending: bool, earth: bool, omega: float, static_v: float, out_k: np.ndarray,
         n_log: int) -> tuple[Any, ...]:  # pragma: no cover - compiled
     """The filter loop (module docstring and :mod:`imunoise.nav.filter.ekf`).
 
@@ -177,6 +192,10 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
         Schedule of the U registered units (columns ``S_*``); ``order`` (U,) their order.
     thr : (U, m_max + 1)
         χ² gate thresholds per unit and row count.
+    hub : (U, m_max + 1)
+        Huber points of the robust weighting per unit and row count (= ``thr``: off).
+    rec : (U, n)
+        1.0 on the states a unit's recovery inflates (``sched[u, S_STREAK]`` > 0).
     cov_every : int
         IMU epochs per covariance step.
     pending : bool
@@ -192,7 +211,8 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
     -------
     tuple
         Output arrays (time, nominal, sensor states, diag P, 3 × 3 blocks, bias variances,
-        flags), the update log (time, kind, NIS, rows, status), skipped counts per unit, the
+        flags), the update log (time, kind, NIS, rows, status, scale: the R factor of a
+        down-weighted update, λ of a recovery, else 1), skipped counts per unit, the
         heading time (NaN: none) and the index of a unit that returned more rows than its
         ``max_rows`` (−1: none; the loop stops there).
     """
@@ -218,7 +238,9 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
     log_nis = np.empty(n_log)
     log_dof = np.empty(n_log, dtype=np.int8)
     log_st = np.empty(n_log, dtype=np.int8)
+    log_w = np.empty(n_log)
     nlog = 0
+    streak = np.zeros(nu, dtype=np.int64)
     skipped = np.zeros(nu, dtype=np.int64)
     t_heading = math.nan
     bad = -1  # a unit that returned more rows than its max_rows
@@ -420,14 +442,30 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                     if m > sched[u, S_MAX_ROWS]:  # broke the protocol: stop, report it
                         bad = u
                         break
-                    nis, stt = kf_update(P, H, r, Rd, m, thr[u, m], dx, PHt, S, Lc, K, A)
-                    if stt == S_ACCEPTED:
+                    w = 1.0
+                    nis, stt = kf_update(P, H, r, Rd, m, hub[u, m], dx, PHt, S, Lc, K, A)
+                    if stt == S_REJECTED and nis <= thr[u, m]:  # robust: R × NIS/h
+                        w = nis / hub[u, m]
+                        for i in range(m):
+                            Rd[i] *= w
+                        kf_update(P, H, r, Rd, m, math.inf, dx, PHt, S, Lc, K, A)
+                        stt = S_DOWNWEIGHTED
+                    if stt == S_REJECTED and sched[u, S_STREAK] > 0:
+                        streak[u] += 1
+                        if streak[u] >= sched[u, S_STREAK]:  # recover: inflate, then apply
+                            w = inflate_for(P, H, r, Rd, m, rec[u], float(m), PHt, S, Lc)
+                            _, st2 = kf_update(P, H, r, Rd, m, math.inf, dx, PHt, S, Lc, K,
+                                               A)
+                            if st2 == S_ACCEPTED:
+                                stt = S_RECOVERED
+                    if stt != S_REJECTED and stt != S_NUMERICAL:
+                        streak[u] = 0
                         _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx,
                                            gax, ctx)
                         quat_to_dcm(q, C)
                     if nlog < n_log:
                         log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, u, nis
-                        log_dof[nlog], log_st[nlog] = m, stt
+                        log_dof[nlog], log_st[nlog], log_w[nlog] = m, stt, w
                         nlog += 1
             if j >= 0:  # next row; more rows in this interval: faster than the IMU, unusable
                 tab = tables[u]
@@ -457,5 +495,5 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                     out_sens, out_pd, out_blk, out_bvar, out_flag)
             io += 1
     return (out_t, out_nav, out_sens, out_pd, out_blk, out_bvar, out_flag, log_t[:nlog],
-            log_kind[:nlog], log_nis[:nlog], log_dof[:nlog], log_st[:nlog], skipped, t_heading,
-            bad)
+            log_kind[:nlog], log_nis[:nlog], log_dof[:nlog], log_st[:nlog], log_w[:nlog],
+            skipped, t_heading, bad)

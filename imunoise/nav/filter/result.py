@@ -11,11 +11,18 @@ import numpy as np
 from imunoise.errors import InputError
 from imunoise.geo import attitude
 from imunoise.nav import evaluate as _evaluate
-from imunoise.nav.filter.dynamics import S_ACCEPTED, S_NUMERICAL, S_REJECTED
+from imunoise.nav.filter.dynamics import (
+    S_ACCEPTED,
+    S_DOWNWEIGHTED,
+    S_NUMERICAL,
+    S_RECOVERED,
+    S_REJECTED,
+)
 from imunoise.nav.measurements.registry import BUILTIN
 from imunoise.serialize import jsonable
 
-__all__ = ["KINDS", "MeasurementStats", "NavResult", "build_result", "nees"]
+__all__ = ["KINDS", "MONITOR_MIN_SAMPLES", "RECOVERY_LIMIT", "RECOVERY_SPAN", "STREAK_INVALID",
+           "MeasurementStats", "NavResult", "build_result", "consistency", "nees"]
 
 #: The built-in measurement kinds, in the order of their codes in the update log (units
 #: registered with :func:`imunoise.nav.measurements.register` follow them in ``stats``).
@@ -27,7 +34,10 @@ class MeasurementStats:
     """Update statistics of one measurement kind.
 
     ``nis_mean`` is the mean NIS of all gated updates (accepted and rejected); for a consistent
-    filter its expectation is ``dof``.
+    filter its expectation is ``dof``. ``n_accepted`` counts the updates applied after the
+    gate, ``n_downweighted`` of them with R inflated by the robust weighting;
+    ``n_recoveries`` the covariance recoveries after a rejection streak (each applied its
+    innovation, not counted as accepted nor as rejected).
     """
 
     kind: str
@@ -37,6 +47,8 @@ class MeasurementStats:
     n_numerical: int
     n_skipped: int
     nis_mean: float
+    n_downweighted: int = 0
+    n_recoveries: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
@@ -85,8 +97,25 @@ class NavResult:
         with :func:`imunoise.nav.measurements.register`.
     update_time, update_kind, update_nis, update_dof, update_status : (U,)
         The log of every gated update: time (s), kind (index into ``stats``; for the
-        built-ins into :data:`KINDS`), NIS, dimension (rows), status (1 accepted, 0 rejected
-        by the gate, −1 S not positive definite).
+        built-ins into :data:`KINDS`), NIS (of the innovation as predicted, before any
+        weighting), dimension (rows), status (1 accepted, 0 rejected by the gate, −1 S not
+        positive definite, 2 accepted with R inflated by the robust weighting, 3 a covariance
+        recovery after a rejection streak, the innovation then applied).
+    update_scale : (U,)
+        The R factor NIS/h of a down-weighted update (status 2), the covariance inflation
+        factor λ of a recovery (status 3), 1 otherwise.
+    valid : (N_out,) bool
+        The solution is consistent with its covariance at the epoch: the heading is
+        initialised, no monitored kind (GNSS position) has its window median NIS above
+        ``NavConfig.consistency_nis_ratio`` times its expectation, none is in a streak of
+        ≥ :data:`STREAK_INVALID` rejections, and the horizontal 1σ is at most
+        ``NavConfig.sigma_pos_limit`` (module docstring of :mod:`.ekf`).
+    consistent : bool
+        The verdict of the run: False when the window median NIS of a monitored kind ever
+        exceeded the limit, or when it needed :data:`RECOVERY_LIMIT` recoveries within
+        ``RECOVERY_SPAN`` windows (the solution diverged from its covariance).
+    failure_reason : str or None
+        Why the verdict is False (kind, factor, window, time), None when consistent.
     init_method : str
         "given", "static_gyrocompass" or "static_gnss_heading".
     init_time : float
@@ -144,6 +173,10 @@ class NavResult:
     gnss_error: np.ndarray | None = None
     sigma_gnss_error: np.ndarray | None = None
     P_gnss_error: np.ndarray | None = None
+    update_scale: np.ndarray | None = None
+    valid: np.ndarray | None = None
+    consistent: bool = True
+    failure_reason: str | None = None
 
     def __post_init__(self) -> None:
         for f in self.__dataclass_fields__:
@@ -180,32 +213,143 @@ class NavResult:
             "init_method": self.init_method, "init_time_s": self.init_time,
             "heading_time_s": self.heading_time, "static_detector": self.static_detector,
             "stats": [s.to_dict() for s in self.stats], "warnings": list(self.warnings),
-            "final": final,
+            "final": final, "consistent": self.consistent,
+            "failure_reason": self.failure_reason,
+            "valid_fraction": (None if self.valid is None or not self.valid.size
+                               else float(np.mean(self.valid))),
         }
 
 
 
+#: Consecutive gate rejections of a monitored kind from which its epochs are invalid.
+STREAK_INVALID = 3
+#: Fewest samples of a monitored kind in the window for the NIS test to judge.
+MONITOR_MIN_SAMPLES = 10
+#: Recoveries of one monitored kind within ``RECOVERY_SPAN`` windows that fail the verdict.
+RECOVERY_LIMIT = 3
+#: The span of that count, in units of ``NavConfig.consistency_window_s``.
+RECOVERY_SPAN = 5.0
+#: Names of the monitored built-in kinds in the verdict.
+_LABELS = {"gnss_pos": "GNSS position", "gnss_vel": "GNSS velocity"}
+#: Most recovery lines in ``NavResult.warnings`` (a summary line follows).
+_MAX_RECOVERY_NOTES = 10
+
+
+def consistency(out_t: np.ndarray, l_t: np.ndarray, l_kind: np.ndarray, l_nis: np.ndarray,
+                l_dof: np.ndarray, l_st: np.ndarray, kinds: tuple[tuple[str, int], ...],
+                monitor: tuple[bool, ...], window_s: float,
+                ratio_limit: float) -> tuple[np.ndarray, str | None]:
+    """Per-epoch NIS consistency of the monitored kinds, and the first failure.
+
+    For every update j of a monitored kind, the window statistic is the median over its
+    updates in ``(t_j − window_s, t_j]`` of ``NIS / med χ²_m`` (the innovations' variance in
+    units of their predicted variance S; 1 for a consistent filter, robust to a burst of
+    outliers shorter than half the window), judged when the window holds at least
+    :data:`MONITOR_MIN_SAMPLES` updates; an output epoch (``out_t``, s) takes the state of the
+    latest update at or before it (not older than the window), and is also flagged while a
+    streak of :data:`STREAK_INVALID` or more rejections is in progress. The run also fails
+    when one monitored kind needed :data:`RECOVERY_LIMIT` covariance recoveries within
+    ``RECOVERY_SPAN × window_s`` (a consistent filter needs none; one may be a disturbance,
+    repeated ones mean the solution keeps leaving its covariance, e.g. a wrong IMU axis that
+    diverges in every turn while the window median stays moderate).
+
+    Returns
+    -------
+    ok : (N_out,) bool
+        False where a monitored kind fails either test.
+    reason : str or None
+        The first NIS failure (kind, factor, window, time), None if the statistic never
+        exceeded ``ratio_limit``.
+    """
+    from scipy.stats import chi2
+
+    ok = np.ones(out_t.size, dtype=bool)
+    first: tuple[float, str] | None = None
+    for u, (kind, _) in enumerate(kinds):
+        if u >= len(monitor) or not monitor[u]:
+            continue
+        sel = (l_kind == u) & (l_st != S_NUMERICAL)
+        if not np.any(sel):
+            continue
+        t, st = l_t[sel], l_st[sel]
+        ratio = l_nis[sel] / chi2.median(l_dof[sel].astype(float))
+        lo = np.searchsorted(t, t - window_s, side="right")
+        wmed = np.array([np.median(ratio[a:i + 1]) for i, a in enumerate(lo)])
+        bad = (wmed > ratio_limit) & (np.arange(t.size) + 1 - lo >= MONITOR_MIN_SAMPLES)
+        run = np.zeros(t.size, dtype=np.int64)
+        c = 0
+        for i, s_ in enumerate(st):
+            c = c + 1 if s_ == S_REJECTED else 0
+            run[i] = c
+        idx = np.searchsorted(t, out_t, side="right") - 1
+        fresh = (idx >= 0) & (out_t - t[np.maximum(idx, 0)] <= window_s)
+        ii = np.maximum(idx, 0)
+        ok &= ~(fresh & (bad[ii] | (run[ii] >= STREAK_INVALID)))
+        label = _LABELS.get(kind, kind)
+        tr = t[st == S_RECOVERED]
+        nr = RECOVERY_LIMIT
+        span = RECOVERY_SPAN * window_s
+        if tr.size >= nr:
+            hit = np.flatnonzero(tr[nr - 1:] - tr[:tr.size - nr + 1] <= span)
+            if hit.size:
+                a = int(hit[0])
+                nmax = float(np.max(l_nis[sel][st == S_RECOVERED][a:a + nr]))
+                msg = (f"{label} innovations left their predicted variance {nr} times within "
+                       f"{tr[a + nr - 1] - tr[a]:.0f} s (covariance recoveries at t = "
+                       + ", ".join(f"{x:.0f}" for x in tr[a:a + nr])
+                       + f" s, NIS up to {nmax:.3g}): the solution diverged repeatedly")
+                if first is None or tr[a + nr - 1] < first[0]:
+                    first = (float(tr[a + nr - 1]), msg)
+        if np.any(bad):
+            i0 = int(np.argmax(bad))
+            worst = float(np.max(wmed[bad]))
+            msg = (f"{label} innovations {worst:.0f}x their predicted variance (median NIS "
+                   f"over the last {window_s:g} s, limit {ratio_limit:g}x; from t = "
+                   f"{t[i0]:.0f} s): the solution diverged")
+            if first is None or t[i0] < first[0]:
+                first = (float(t[i0]), msg)
+    return ok, None if first is None else first[1]
+
+
 def build_result(out: tuple[Any, ...], lay: Any, cfg: Any, Tb: np.ndarray, init: Any,
-                 detector: str, notes: list[str],
-                 kinds: tuple[tuple[str, int], ...]) -> NavResult:
+                 detector: str, notes: list[str], kinds: tuple[tuple[str, int], ...],
+                 monitor: tuple[bool, ...] = ()) -> NavResult:
     """The NavResult of the compiled loop's output ``out`` (private to :func:`.ekf.run`).
 
-    ``kinds``: (name, nominal dof) of every registered unit, in kind-code order.
+    ``kinds``: (name, nominal dof) of every registered unit, in kind-code order; ``monitor``:
+    per unit, whether it feeds the consistency verdict (:func:`consistency`).
     """
-    (o_t, o_nav, o_sens, o_pd, o_blk, o_bvar, o_flag, l_t, l_kind, l_nis, l_dof, l_st,
+    (o_t, o_nav, o_sens, o_pd, o_blk, o_bvar, o_flag, l_t, l_kind, l_nis, l_dof, l_st, l_w,
      skipped, t_head) = out
     stats = []
+    rec_notes: list[str] = []
+    n_rec_total = 0
     for i, (kind, dof0) in enumerate(kinds):
         sel = l_kind == i
         nis = l_nis[sel & (l_st != S_NUMERICAL)]
         dof = int(l_dof[sel][0]) if np.any(sel) else dof0
+        n_dw = int(np.sum(l_st[sel] == S_DOWNWEIGHTED))
+        rec = np.flatnonzero(sel & (l_st == S_RECOVERED))
         stats.append(MeasurementStats(
-            kind, dof, int(np.sum(l_st[sel] == S_ACCEPTED)),
+            kind, dof, int(np.sum(l_st[sel] == S_ACCEPTED)) + n_dw,
             int(np.sum(l_st[sel] == S_REJECTED)), int(np.sum(l_st[sel] == S_NUMERICAL)),
-            int(skipped[i]), float(np.mean(nis)) if nis.size else math.nan))
+            int(skipped[i]), float(np.mean(nis)) if nis.size else math.nan, n_dw, rec.size))
         if stats[-1].n_rejected:
             notes.append(f"{kind}: {stats[-1].n_rejected} of {int(np.sum(sel))} updates "
                          f"rejected by the chi-square gate (alpha {cfg.gating_alpha:g})")
+        if n_dw:
+            notes.append(f"{kind}: {n_dw} updates down-weighted (R x NIS/h, Huber point alpha "
+                         f"{cfg.huber_alpha:g})")
+        for j in rec:
+            n_rec_total += 1
+            if len(rec_notes) < _MAX_RECOVERY_NOTES:
+                rec_notes.append(f"{kind}: recovery at t = {l_t[j]:.2f} s after "
+                                 f"{cfg.reject_streak} consecutive rejections (NIS "
+                                 f"{l_nis[j]:.3g}; covariance inflated x{l_w[j]:.3g})")
+    notes += rec_notes
+    if n_rec_total > len(rec_notes):
+        notes.append(f"recoveries: {n_rec_total} in all ({n_rec_total - len(rec_notes)} more "
+                     f"not listed)")
     q = o_nav[:, 6:10] / np.linalg.norm(o_nav[:, 6:10], axis=1, keepdims=True)
     ns = lay.n - 9
     ba = np.zeros((o_t.size, 3))
@@ -227,6 +371,17 @@ def build_result(out: tuple[Any, ...], lay: Any, cfg: Any, Tb: np.ndarray, init:
     if lay.g0 >= 0:
         ge, sge = o_sens[:, lay.g0 - 9:lay.g0 - 6], sd[:, lay.g0:lay.g0 + 3]
         pge = o_blk[:, 3]
+    heading_valid = (o_flag & 1) != 0
+    ok, reason = consistency(o_t, l_t, l_kind, l_nis, l_dof, l_st, kinds, monitor,
+                             float(cfg.consistency_window_s), float(cfg.consistency_nis_ratio))
+    sig_h = np.hypot(sd[:, 0], sd[:, 1])
+    valid = heading_valid & ok & (sig_h <= cfg.sigma_pos_limit)
+    if not valid.all():
+        notes.append(f"valid: {int(np.sum(~valid))} of {valid.size} output epochs flagged "
+                     f"invalid (heading unknown, inconsistent GNSS innovations, a rejection "
+                     f"streak or horizontal sigma > {cfg.sigma_pos_limit:g} m)")
+    if reason is not None:
+        notes.append(f"inconsistent: {reason}")
     return NavResult(
         time=o_t, lla=o_nav[:, 0:3], v_ned=o_nav[:, 3:6], rpy=attitude.quat_to_rpy(q),
         sigma_pos=sd[:, 0:3], sigma_vel=sd[:, 3:6], sigma_att=sd[:, 6:9],
@@ -234,12 +389,13 @@ def build_result(out: tuple[Any, ...], lay: Any, cfg: Any, Tb: np.ndarray, init:
         b_a=ba @ Tb.T, b_g=bg @ Tb.T, sigma_b_a=sb[:, 0:3], sigma_b_g=sb[:, 3:6],
         s_a=sa, s_g=sg, sigma_s_a=ssa, sigma_s_g=ssg, wheel_scale=ws, sigma_wheel_scale=sws,
         wheel_scale_states=tuple(lay.states[9 + k] for k in widx),
-        heading_valid=(o_flag & 1) != 0, static=(o_flag & 2) != 0, P_diag=o_pd,
+        heading_valid=heading_valid, static=(o_flag & 2) != 0, P_diag=o_pd,
         states=lay.states, stats=tuple(stats), update_time=l_t, update_kind=l_kind,
         update_nis=l_nis, update_dof=l_dof, update_status=l_st, init_method=init.method,
         init_time=float(o_t[0]), heading_time=None if math.isnan(t_head) else float(t_head),
         static_detector=detector, warnings=tuple(notes), layout=cfg.layout,
-        body_frame=cfg.body_frame, gnss_error=ge, sigma_gnss_error=sge, P_gnss_error=pge)
+        body_frame=cfg.body_frame, gnss_error=ge, sigma_gnss_error=sge, P_gnss_error=pge,
+        update_scale=l_w, valid=valid, consistent=reason is None, failure_reason=reason)
 
 
 def nees(result: NavResult, truth_lla: Any, truth_v_ned: Any, truth_rpy: Any,

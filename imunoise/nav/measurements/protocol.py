@@ -48,6 +48,14 @@ returns a different m); :data:`NO_UPDATE` (0): nothing to do, not counted;
 The loop then gates (NIS ≤ χ²_m(1 − α), α the unit's :attr:`MeasurementUnit.gating_alpha`
 or ``NavConfig.gating_alpha``), updates P (Joseph form) and injects the estimate.
 
+Robustness (the loop's generic update path, the same for every kind): a unit with
+:attr:`MeasurementUnit.robust` is down-weighted between its Huber point and its gate (R × NIS/h,
+``NavConfig.huber_alpha``); a unit with :attr:`MeasurementUnit.recovery` states recovers from
+``NavConfig.reject_streak`` consecutive rejections by inflating the covariance of those states
+(:func:`imunoise.nav.filter.dynamics.inflate_for`); a unit with :attr:`MeasurementUnit.monitor`
+feeds the consistency verdict of the run (``NavResult.valid``, ``consistent``; see
+:mod:`imunoise.nav.filter.ekf`).
+
 Scheduling
 ----------
 ``Schedule(by="table")``: the unit is due at the IMU epoch nearest to each time stamp of its
@@ -96,9 +104,9 @@ if TYPE_CHECKING:
 __all__ = [
     "CTX_DT", "CTX_DW", "CTX_HALF", "CTX_ICV", "CTX_IT0", "CTX_IW", "CTX_OMEGA", "CTX_STATIC",
     "CTX_T", "CTX_WIB", "CTX_WIE", "CTX_ZT", "CTX_ZW", "INIT_SIG", "MAX_ROWS", "MAX_UNITS",
-    "NO_UPDATE", "N_CTX", "PREDICT_SIG", "SKIPPED", "GnssData", "Innovation", "MeasurementUnit",
-    "RunContext", "Schedule", "UnitData", "WheelData", "epoch_context", "evaluate", "finite",
-    "first_row", "quiet_first_class",
+    "NO_UPDATE", "N_CTX", "PREDICT_SIG", "RECOVERY_BLOCKS", "SKIPPED", "GnssData", "Innovation",
+    "MeasurementUnit", "RunContext", "Schedule", "UnitData", "WheelData", "epoch_context",
+    "evaluate", "finite", "first_row", "quiet_first_class", "recovery_mask",
 ]
 
 # --------------------------------------------------------------------------- signature
@@ -244,6 +252,16 @@ class MeasurementUnit:
         The ``NavConfig`` fields ``prepare`` reads (documentation).
     description : str
         One line: what is measured, frames, units.
+    robust : bool
+        Huber-type down-weighting between the Huber point and the gate
+        (``NavConfig.huber_alpha``); default False (the hard gate alone).
+    recovery : tuple of str
+        States whose covariance a rejection streak inflates: the blocks ``"pos"``,
+        ``"vel"``, ``"att"`` (δr, δv, δψ) or state names of the layout (e.g. ``"eg_n"``);
+        empty (default): no recovery for this kind.
+    monitor : bool
+        Its innovations decide the run's consistency verdict (windowed median NIS) and the
+        per-epoch validity flag; default False.
     """
 
     name: str
@@ -257,6 +275,9 @@ class MeasurementUnit:
     gating_alpha: float | None = None
     config: tuple[str, ...] = ()
     description: str = ""
+    robust: bool = False
+    recovery: tuple[str, ...] = ()
+    monitor: bool = False
 
     def __post_init__(self) -> None:
         p = f"MeasurementUnit({self.name!r})."
@@ -284,6 +305,15 @@ class MeasurementUnit:
         a = self.gating_alpha
         if a is not None and not (isinstance(a, int | float) and 0.0 <= a < 1.0):
             raise InputError(f"{p}gating_alpha: expected None or a number in [0, 1), got {a!r}")
+        for attr in ("robust", "monitor"):
+            if not isinstance(getattr(self, attr), bool):
+                raise InputError(f"{p}{attr}: expected True or False, got "
+                                 f"{getattr(self, attr)!r}")
+        rec = self.recovery
+        if isinstance(rec, str) or not all(isinstance(x, str) for x in rec):
+            raise InputError(f"{p}recovery: expected a tuple of state or block names ('pos', "
+                             f"'vel', 'att'), got {rec!r}")
+        object.__setattr__(self, "recovery", tuple(rec))
 
 
 # --------------------------------------------------------------------------- run inputs
@@ -394,6 +424,26 @@ class RunContext:
     def t0(self) -> float:
         """Time of the initial epoch, s."""
         return float(self.time[self.k0])
+
+
+#: The navigation blocks a unit's ``recovery`` may name, and their state indices.
+RECOVERY_BLOCKS: dict[str, tuple[int, ...]] = {"pos": (0, 1, 2), "vel": (3, 4, 5),
+                                               "att": (6, 7, 8)}
+
+
+def recovery_mask(unit: MeasurementUnit, layout: StateLayout) -> np.ndarray:
+    """(n,) float: 1.0 on the states ``unit.recovery`` names (InputError for unknown names)."""
+    mask = np.zeros(layout.n)
+    for name in unit.recovery:
+        if name in RECOVERY_BLOCKS:
+            mask[list(RECOVERY_BLOCKS[name])] = 1.0
+        elif name in layout.states:
+            mask[layout.states.index(name)] = 1.0
+        else:
+            raise InputError(f"MeasurementUnit({unit.name!r}).recovery: {name!r} is neither "
+                             f"a block {tuple(RECOVERY_BLOCKS)} nor a state of the layout "
+                             f"{layout.states}")
+    return mask
 
 
 def first_row(times: np.ndarray, ctx: RunContext) -> int:

@@ -64,3 +64,80 @@ def test_errors_follow_their_definitions() -> None:
     assert set(evaluate.errors(Result(), truth_v_ned=Result.v_ned)) == {"vel"}
     with pytest.raises(InputError, match="truth_lla"):
         evaluate.errors(Result(), np.zeros((2, 3)))
+
+
+# ------------------------------------------------------------ truth with position only
+
+_SHORT = """
+name = "eval_short"
+static_start_s = 4
+static_end_s = 1
+[origin]
+lat_deg = 45.0
+lon_deg = 7.0
+h_m = 250.0
+heading_deg = 30.0
+[imu]
+rate_hz = 100
+[gnss]
+rate_hz = 5
+[wheels]
+rate_hz = 10
+wheels = ["BL", "BR"]
+[[segment]]
+duration_s = 3
+speed_kmh = 20
+[[segment]]
+turn_deg = 30
+speed_kmh = 15
+steer_deg = 10
+"""
+
+
+@pytest.fixture(scope="module")
+def short_run() -> tuple[object, object]:
+    from imunoise.nav import config
+    from imunoise.nav.filter import ekf
+    from imunoise.simulate import drive as drv
+    from imunoise.simulate import scenario as scn
+    from imunoise.simulate import to_nav
+
+    d = drv.simulate_drive(scn.loads_scenario(_SHORT, "short.toml"),
+                           drv.load_noise_model("adis16465-1"), 7)
+    i = to_nav.inputs_from_drive(d)
+    res = ekf.run(i.imu, drv.load_noise_model("adis16465-1"),
+                  config.config_from_drive(d, align_s=3.0), i.gnss, i.wheels)
+    return res, to_nav.truth_from_drive(d)
+
+
+def test_position_only_truth_gives_position_errors_and_nan_for_the_rest(
+        short_run: tuple[object, object]) -> None:
+    import dataclasses
+
+    res, full = short_run
+    nan = np.full(full.v_ned.shape, np.nan)            # type: ignore[attr-defined]
+    pos_only = dataclasses.replace(full, v_enu=nan, v_ned=nan, rpy_enu=nan, rpy_ned=nan)
+    assert full.present == ("position", "velocity", "attitude")   # type: ignore[attr-defined]
+    assert pos_only.present == ("position",)
+    a, b = evaluate.compare(res, full), evaluate.compare(res, pos_only)
+    np.testing.assert_array_equal(b.err_ned, a.err_ned)
+    np.testing.assert_array_equal(b.nees_pos, a.nees_pos)
+    assert not b.has_velocity and not b.has_attitude and a.has_velocity and a.has_attitude
+    for name in ("err_v_ned", "err_rpy", "err_psi", "nees_vel", "nees_att"):
+        assert np.all(np.isnan(getattr(b, name))), name
+    sa, sb = evaluate.summarize(a), evaluate.summarize(b)
+    assert (sb.horizontal_rms, sb.vertical_max, sb.nees_mean["pos"]) == \
+        (sa.horizontal_rms, sa.vertical_max, sa.nees_mean["pos"])
+    assert np.isnan(sb.velocity_rms) and all(np.isnan(sb.rpy_rms))
+    assert np.isnan(sb.nees_mean["vel"]) and np.isnan(sb.nees_mean["att"])
+    assert sb.to_dict()["velocity_rms"] is None
+    text = "\n".join(evaluate.format_summary(sb))
+    assert text.count(evaluate.NOT_IN_TRUTH) == 6          # velocity, r/p/y, NEES vel/att
+    assert "nan" not in text and "pos mean" in text
+    full_text = "\n".join(evaluate.format_summary(sa))
+    assert evaluate.NOT_IN_TRUTH not in full_text and "velocity    RMS" in full_text
+    # velocity without attitude: velocity errors kept, attitude NaN
+    v_only = dataclasses.replace(full, rpy_enu=nan, rpy_ned=nan)
+    c = evaluate.compare(res, v_only)
+    np.testing.assert_array_equal(c.err_v_ned, a.err_v_ned)
+    assert c.has_velocity and not c.has_attitude and np.all(np.isnan(c.nees_att))

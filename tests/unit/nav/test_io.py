@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -446,3 +447,152 @@ def test_evaluate_matches_the_filter_nees(drive: drv.Drive) -> None:
     lo, hi = evaluate.nees_band(3, 1)
     assert (lo, hi) == pytest.approx((0.2158, 9.3484), abs=1e-4)   # χ²₃ 2.5 % / 97.5 %
     assert evaluate.nees_band(3, 20) == pytest.approx((40.482 / 20, 83.298 / 20), abs=1e-3)
+
+
+# ----------------------------------------------- truth with position only, time, heights
+
+@pytest.fixture(scope="module")
+def short_result(drive: drv.Drive) -> object:
+    from imunoise.nav.filter import ekf
+
+    i = to_nav.inputs_from_drive(drive)
+    return ekf.run(i.imu, drv.load_noise_model("adis16465-1"),
+                   config.config_from_drive(drive, align_s=3.0), i.gnss, i.wheels)
+
+
+def _truth_lines(files: dict[str, Path]) -> tuple[list[str], list[str]]:
+    lines = files["truth.csv"].read_text(encoding="utf-8").splitlines()
+    body = [ln for ln in lines if not ln.startswith("#")]
+    return body[0].split(","), body[1:]
+
+
+def _subset(files: dict[str, Path], path: Path, keep: tuple[str, ...],
+            rename: dict[str, str] | None = None, sep: str = ",") -> Path:
+    head, rows = _truth_lines(files)
+    bare = [h.split("[")[0].strip() for h in head]
+    idx = [bare.index(k) for k in keep]
+    ren = rename or {}
+    out = [sep.join(ren.get(bare[j], bare[j]) + " [" + head[j].split("[")[1] for j in idx)]
+    for r in rows:
+        f = r.split(",")
+        out.append(sep.join(f[j] for j in idx))
+    return _write(path, "\n".join(out) + "\n")
+
+
+def test_truth_with_position_only(drive: drv.Drive, files: dict[str, Path], tmp_path: Path,
+                                  short_result: object) -> None:
+    from imunoise.nav import evaluate
+
+    full = io.read_truth(files["truth.csv"])
+    p = _subset(files, tmp_path / "rtk.csv", ("time", "lat", "lon", "h"))
+    tr = io.read_truth(p)
+    assert tr.present == ("position",) and not tr.has_velocity and not tr.has_attitude
+    assert np.all(np.isnan(tr.v_ned)) and np.all(np.isnan(tr.rpy_ned))
+    np.testing.assert_array_equal(tr.lla, full.lla)
+    assert tr.to_dict()["present"] == ["position"]
+    a, b = evaluate.compare(short_result, full), evaluate.compare(short_result, tr)
+    np.testing.assert_array_equal(b.err_ned, a.err_ned)
+    np.testing.assert_array_equal(b.nees_pos, a.nees_pos)
+    assert np.all(np.isnan(b.err_v_ned)) and np.all(np.isnan(b.err_rpy))
+    assert np.all(np.isnan(b.nees_vel)) and np.all(np.isnan(b.nees_att))
+    # RTKLIB-style names, blank separated
+    rtk = _subset(files, tmp_path / "rtk.pos", ("time", "lat", "lon", "h"),
+                  {"lat": "latitude", "lon": "longitude", "h": "height"}, sep=" ")
+    np.testing.assert_array_equal(io.read_truth(rtk).lla, full.lla)
+    # ECEF positions
+    from imunoise.geo import earth
+
+    r = earth.lla_to_ecef(full.lla[:, 0], full.lla[:, 1], full.lla[:, 2])
+    rows = "\n".join(f"{t!r},{x!r},{y!r},{z!r}" for t, (x, y, z) in zip(full.time.tolist(),
+                                                                       r.tolist(), strict=True))
+    ecef = _write(tmp_path / "ecef.csv", "time [s],x-ecef [m],y-ecef [m],z-ecef [m]\n" + rows)
+    te = io.read_truth(ecef)
+    np.testing.assert_allclose(te.lla[:, :2], full.lla[:, :2], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(te.lla[:, 2], full.lla[:, 2], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(evaluate.compare(short_result, te).err_ned, a.err_ned, atol=1e-6)
+    # a truth written through traj.csv by write_trajectory with the position-only truth
+    out = io.write_trajectory(tmp_path / "traj.csv", short_result, tr)
+    cols, data = _read_traj(out)
+    c = {n: data[:, i] for i, n in enumerate(cols)}
+    assert np.all(np.isnan(c["err_vn [m/s]"])) and np.all(np.isnan(c["nees_att [1]"]))
+    assert np.any(np.isfinite(c["nees_pos [1]"]))
+
+
+def test_truth_incomplete_groups_are_errors(files: dict[str, Path], tmp_path: Path) -> None:
+    p = _subset(files, tmp_path / "t.csv", ("time", "lat", "lon", "h", "v_e", "v_n"))
+    with pytest.raises(io.NavFileError, match=r"t\.csv: incomplete columns: has v_e, v_n but "
+                                              "not v_u"):
+        io.read_truth(p)
+    q = _subset(files, tmp_path / "u.csv", ("time", "v_e", "v_n", "v_u"))
+    with pytest.raises(io.NavFileError, match=r"u\.csv.*missing column 'lat'"):
+        io.read_truth(q)
+
+
+def test_trajectory_time_round_trips_exactly(short_result: object, tmp_path: Path) -> None:
+    import dataclasses
+
+    res: Any = short_result
+    # GPS seconds of week at 200 Hz with a receiver's sub-microsecond clock jitter: needs
+    # all 17 digits (12 significant digits resolve 1e-6 s here)
+    jitter = np.random.default_rng(3).uniform(-2e-7, 2e-7, res.time.size)
+    t = 5.0e5 + np.arange(res.time.size) / 200.0 + jitter
+    gps = dataclasses.replace(res, time=t)
+    out = io.write_trajectory(tmp_path / "traj.csv", gps)
+    text = out.read_text(encoding="utf-8")
+    assert "time (s): full float64 precision" in text
+    cols, data = _read_traj(out)
+    back = data[:, cols.index("time [s]")]
+    np.testing.assert_array_equal(back, t)
+    assert np.unique(back).size == t.size and np.all(np.diff(back) > 0)
+
+
+def test_msl_heights_give_the_same_ellipsoidal_results(drive: drv.Drive,
+                                                      files: dict[str, Path], tmp_path: Path,
+                                                      short_result: object) -> None:
+    from imunoise.geo.geoid import Geoid, Heights
+    from imunoise.nav import evaluate
+    from imunoise.nav.filter import ekf
+
+    N = 47.3
+    # the receiver and the truth give H = h − N: rewrite the h column of both files
+    def msl_copy(name: str) -> Path:
+        lines = files[name].read_text(encoding="utf-8").splitlines()
+        i0 = next(i for i, ln in enumerate(lines) if not ln.startswith("#"))
+        j = [h.split("[")[0].strip() for h in lines[i0].split(",")].index("h")
+        out = lines[: i0 + 1]
+        for ln in lines[i0 + 1:]:
+            f = ln.split(",")
+            f[j] = repr(float(f[j]) - N)
+            out.append(",".join(f))
+        return _write(tmp_path / name, "\n".join(out) + "\n")
+
+    heights = Heights(gnss="msl", truth="msl", output="msl", geoid=Geoid(constant_m=N))
+    g_ell = io.read_gnss(files["gnss.csv"])
+    g_msl = io.read_gnss(msl_copy("gnss.csv"), heights=heights)
+    np.testing.assert_allclose(g_msl.lla[:, 2], g_ell.lla[:, 2], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(g_msl.lla[:, :2], g_ell.lla[:, :2])
+    t_ell = io.read_truth(files["truth.csv"])
+    t_msl = io.read_truth(msl_copy("truth.csv"), heights=heights)
+    np.testing.assert_allclose(t_msl.lla[:, 2], t_ell.lla[:, 2], rtol=0, atol=1e-12)
+    # not declared: 47.3 m off
+    assert abs(float(np.mean(io.read_truth(tmp_path / "truth.csv").lla[:, 2]
+                             - t_ell.lla[:, 2])) + N) < 1e-9
+    i = to_nav.inputs_from_drive(drive)
+    model = drv.load_noise_model("adis16465-1")
+    cfg = config.config_from_drive(drive, align_s=3.0)
+    r_ell = ekf.run(i.imu, model, cfg, g_ell, i.wheels)
+    r_msl = ekf.run(i.imu, model, cfg, g_msl, i.wheels)
+    np.testing.assert_allclose(r_msl.lla[:, 2], r_ell.lla[:, 2], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(evaluate.compare(r_msl, t_msl).err_ned,
+                               evaluate.compare(r_ell, t_ell).err_ned, rtol=0, atol=1e-6)
+    # traj.csv in MSL: h − N, and the header says so
+    p_ell = io.write_trajectory(tmp_path / "ell.csv", r_ell)
+    p_msl = io.write_trajectory(tmp_path / "msl.csv", r_ell, heights=heights)
+    assert "ellipsoidal h (m)" in p_ell.read_text(encoding="utf-8")
+    assert "above mean sea level" in p_msl.read_text(encoding="utf-8")
+    c_e, d_e = _read_traj(p_ell)
+    _c_m, d_m = _read_traj(p_msl)
+    k = c_e.index("h [m]")
+    np.testing.assert_allclose(d_m[:, k], d_e[:, k] - N, rtol=0, atol=1e-6)
+    with pytest.raises(InputError, match="geoid"):
+        Heights(gnss="msl")

@@ -19,6 +19,11 @@ initialisation step, not a measurement update (no gate, no Kalman gain), and is 
 this unit because it consumes the same fixes at the same epochs; the loop knows only "a unit
 that needs the heading may initialise it".
 
+Robustness (the loop's generic path): Huber-type down-weighting (``robust``), recovery of
+the position and velocity covariance after ``NavConfig.reject_streak`` consecutive rejections
+(``recovery = ("pos", "vel")``), and its innovations decide the run's consistency verdict
+(``monitor``). The fix σ reach the unit already scaled by ``NavConfig.gnss_sigma_scale``.
+
 Schedule: at the fix time stamps, after the other built-in kinds (order 50). NavConfig:
 ``gnss_lever_arm_b``, ``gnss_error_tau_s``, ``gnss_error_fraction``, ``heading_speed_min``.
 Parameters ``par``: lever (3, m FRD), R factor w, fraction, the three GNSS-error ``dec``
@@ -280,8 +285,9 @@ UNIT = _p.MeasurementUnit(
     name="gnss_pos", predict=predict, prepare=prepare, max_rows=3, dof=3,
     schedule=_p.Schedule(by="table", needs_heading=True), init=heading_init, order=50,
     config=("gnss_lever_arm_b", "gnss_error_tau_s", "gnss_error_fraction",
-            "heading_speed_min"),
-    description="GNSS antenna position fix (lat, lon, h), residual in NED m")
+            "heading_speed_min", "gnss_sigma_scale", "huber_alpha", "reject_streak"),
+    description="GNSS antenna position fix (lat, lon, h), residual in NED m",
+    robust=True, recovery=("pos", "vel"), monitor=True)
 
 
 def gnss_position(state: NavState, layout: StateLayout,

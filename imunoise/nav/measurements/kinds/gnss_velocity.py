@@ -6,6 +6,10 @@ Model: the antenna velocity w.r.t. the Earth in NED, ``ẑ = v_n + C_nb(ω_eb_b 
 ``δω_eb = δω_ib − C_bn[ω_ie×]δψ − C_bn ∂ω_ie/∂N δN``. Not affected by the GNSS position-error
 states.
 
+Robust (Huber-type down-weighting) and recovering the velocity covariance after
+``NavConfig.reject_streak`` consecutive rejections (the loop's generic path); σ_v scaled by
+``NavConfig.gnss_sigma_scale``.
+
 Schedule: at the fix time stamps (its own table, the same times as ``gnss_pos``), after the
 position (order 60); not while the heading is unknown. NavConfig: ``use_gnss_velocity``,
 ``gnss_lever_arm_b`` (used only when the fixes carry a velocity). Parameters ``par``: lever
@@ -115,8 +119,10 @@ def prepare(ctx: _p.RunContext) -> _p.UnitData | None:
 UNIT = _p.MeasurementUnit(
     name="gnss_vel", predict=predict, prepare=prepare, max_rows=3, dof=3,
     schedule=_p.Schedule(by="table", needs_heading=True), order=60,
-    config=("use_gnss_velocity", "gnss_lever_arm_b"),
-    description="GNSS antenna velocity w.r.t. the Earth, NED m/s")
+    config=("use_gnss_velocity", "gnss_lever_arm_b", "gnss_sigma_scale", "huber_alpha",
+            "reject_streak"),
+    description="GNSS antenna velocity w.r.t. the Earth, NED m/s",
+    robust=True, recovery=("vel",))
 
 
 def gnss_velocity(state: NavState, layout: StateLayout, lever_arm_b: Any,
