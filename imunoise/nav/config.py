@@ -60,6 +60,16 @@ wrong types and out-of-range values are errors naming the file and the field::
     gyrocompass_max_error_deg = 5        # gyro-compass only when its heading σ is below this
     heading_speed_min_mps = 3            # GNSS course sets the heading from this speed
 
+    [gnss_sigma_floor]                   # optional: σ floors per GNSS fix quality (the
+                                         # file's quality / Q column, RTKLIB Q codes)
+    fix_m = [0.02, 0.04]                 # Q = 1 RTK fixed: [horizontal, vertical] floor
+    float_m = [0.3, 0.6]                 # Q = 2 RTK float
+    sbas_m = [1.0, 2.0]                  # Q = 3
+    dgps_m = [1.0, 2.0]                  # Q = 4 DGPS / DGNSS
+    single_m = [2.5, 5.0]                # Q = 5 single point
+    ppp_m = [0.1, 0.2]                   # Q = 6
+    velocity_mps = 0.05                  # velocity σ floor of Q = 2 … 6
+
     [initial]                            # optional given initial state (skips the alignment)
     time_s = 0.0                         # required in [initial]
     lat_deg = 45.0                       # required
@@ -86,6 +96,11 @@ wrong types and out-of-range values are errors naming the file and the field::
     geoid_undulation_m = 47.3            # N (h = H + N), or
     # geoid_grid = "geoid.csv"           # a lat/lon grid file (imunoise.geo.geoid), relative
                                          # to this file
+
+``[gnss_sigma_floor]`` sets ``NavConfig.gnss_sigma_floor_m`` (σ used = max(σ_reported ·
+gnss_sigma_scale, floor[quality]); 0 = no floor); keys not given keep the defaults shown (or
+the base configuration's); unknown keys are refused. Fixes of unknown quality (Q = 0, or no
+quality column) get no floor, dead-reckoning fixes (Q = 7) are not used.
 
 ``[mounting]`` and ``[heights]`` are read by :func:`load_run_config` (a :class:`RunConfig`:
 the NavConfig plus a :class:`~imunoise.nav.mounting.Mounting` and a
@@ -129,6 +144,7 @@ from imunoise.constants import DEG
 from imunoise.errors import InputError
 from imunoise.geo.geoid import HEIGHT_DATUMS, Geoid, Heights, read_geoid_grid
 from imunoise.nav.filter.ekf import BODY_FRAMES, WHEEL_CONFIGS, InitialState, NavConfig
+from imunoise.nav.inputs import GnssSigmaFloor
 from imunoise.nav.mounting import Mounting
 
 __all__ = ["ConfigError", "RunConfig", "config_from_drive", "config_from_drive_json",
@@ -177,6 +193,8 @@ _KEYS: dict[str, tuple[str, str, float, str]] = {
     "align_s": ("align_s", "num", 1.0, ">=0"),
     "gyrocompass_max_error_deg": ("gyrocompass_max_error", "num", DEG, ">0"),
     "heading_speed_min_mps": ("heading_speed_min", "num", 1.0, ">0"),
+    "align_mode": ("align_mode", "str", 1.0, "auto|static|motion"),
+    "motion_align_speed_min_mps": ("motion_align_speed_min", "num", 1.0, ">0"),
     "reject_streak": ("reject_streak", "int", 1.0, ">=0"),
     "huber_alpha": ("huber_alpha", "num", 1.0, "[0,1)"),
     "gnss_sigma_scale": ("gnss_sigma_scale", "num", 1.0, ">0"),
@@ -185,7 +203,10 @@ _KEYS: dict[str, tuple[str, str, float, str]] = {
     "sigma_pos_limit_m": ("sigma_pos_limit", "num", 1.0, ">0"),
 }
 _GEOMETRY = ("wheel_lever_arms_m", "imu_from_front_axle_m")
-_TOP = (*_KEYS, *_GEOMETRY, "initial", "mounting", "heights")
+_TOP = (*_KEYS, *_GEOMETRY, "initial", "mounting", "heights", "gnss_sigma_floor")
+#: ``[gnss_sigma_floor]`` key → GnssSigmaFloor field.
+_FLOOR = {"fix_m": "fix", "float_m": "rtk_float", "sbas_m": "sbas", "dgps_m": "dgps",
+          "single_m": "single", "ppp_m": "ppp", "velocity_mps": "velocity"}
 _MOUNTING = ("axes", "rpy_deg", "matrix", "imu_time_offset_s", "gnss_time_offset_s")
 _HEIGHTS = ("gnss", "truth", "output", "geoid_undulation_m", "geoid_grid")
 _INITIAL = ("time_s", "lat_deg", "lon_deg", "h_m", "v_ned_mps", "rpy_deg", "sigma_pos_m",
@@ -351,6 +372,19 @@ class RunConfig:
     source: str = "<mapping>"
 
 
+def _sigma_floor(rd: _Reader, t: Any, base: GnssSigmaFloor) -> GnssSigmaFloor:
+    if not isinstance(t, Mapping):
+        rd.fail("gnss_sigma_floor", f"expected a table [gnss_sigma_floor], got {t!r}")
+    rd.keys(t, tuple(_FLOOR), "gnss_sigma_floor.")
+    kw: dict[str, Any] = {}
+    for key, fld in _FLOOR.items():
+        if key in t:
+            fk = f"gnss_sigma_floor.{key}"
+            kw[fld] = (rd.number(fk, t[key], ">=0") if fld == "velocity"
+                       else rd.vector(fk, t[key], 2, ">=0"))
+    return dataclasses.replace(base, **kw)
+
+
 def _mounting(rd: _Reader, t: Any, frame: str) -> Mounting:
     if not isinstance(t, Mapping):
         rd.fail("mounting", f"expected a table [mounting], got {t!r}")
@@ -447,6 +481,10 @@ def _parse(doc: Mapping[str, Any], label: str, base: NavConfig | None,
                                              " (in this file or the base configuration)")
         kw["wheel_lever_arms_b"] = tuple(map(tuple, wheel_lever_arms(r_fp, float(wb),
                                                                       float(tr), frame)))
+    if "gnss_sigma_floor" in doc:
+        kw["gnss_sigma_floor_m"] = _sigma_floor(
+            rd, doc["gnss_sigma_floor"],
+            base.gnss_sigma_floor_m if base is not None else GnssSigmaFloor())
     initial = _initial(rd, doc["initial"]) if "initial" in doc else None
     try:
         cfg = dataclasses.replace(base, **kw) if base is not None else NavConfig(**kw)

@@ -2,19 +2,35 @@
 
 :class:`ImuInput`, :class:`GnssInput`, :class:`WheelInput` (input body frame / ENU, exactly as
 the files give them) and :class:`InitialState` (NED/FRD). Every check names the field.
+
+GNSS fix quality (:data:`GNSS_QUALITY`, ``GnssInput.quality``): RTKLIB's ``.pos`` ``Q``
+convention, 1 = RTK fix, 2 = RTK float, 3 = SBAS, 4 = DGPS (DGNSS), 5 = single (standalone),
+6 = PPP, plus 0 = unknown and 7 = dead reckoning (the receiver's own extrapolation: not a
+measurement, never used). :class:`GnssSigmaFloor` holds the per-quality lower bounds of the
+fix σ (``NavConfig.gnss_sigma_floor_m``).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
 from imunoise.errors import InputError
 
-__all__ = ["GnssInput", "ImuInput", "InitialState", "WheelInput"]
+__all__ = ["GNSS_QUALITY", "Q_DEAD_RECKONING", "Q_DGPS", "Q_FIX", "Q_FLOAT", "Q_PPP",
+           "Q_SBAS", "Q_SINGLE", "Q_UNKNOWN", "GnssInput", "GnssSigmaFloor", "ImuInput",
+           "InitialState", "WheelInput", "sigma_floor"]
+
+# GNSS fix quality codes (RTKLIB .pos "Q"; 0 and 7 added, module docstring)
+Q_UNKNOWN, Q_FIX, Q_FLOAT, Q_SBAS, Q_DGPS, Q_SINGLE, Q_PPP, Q_DEAD_RECKONING = range(8)
+#: Quality code → name (``GnssInput.quality``; module docstring).
+GNSS_QUALITY: dict[int, str] = {Q_UNKNOWN: "unknown", Q_FIX: "fix", Q_FLOAT: "float",
+                                Q_SBAS: "sbas", Q_DGPS: "dgps", Q_SINGLE: "single",
+                                Q_PPP: "ppp", Q_DEAD_RECKONING: "dead_reckoning"}
 
 
 def _number(name: str, value: Any, *, lo: float | None = None, open_lo: bool = False,
@@ -73,6 +89,120 @@ def _vec_tuple(name: str, value: Any, n: int = 3) -> tuple[float, ...]:
     return tuple(float(x) for x in a)
 
 
+def _quality(name: str, value: Any, m: int) -> np.ndarray:
+    """(m,) int64 quality codes in 0 … 7 (read-only), or InputError naming ``name``."""
+    try:
+        a = np.array(value)
+    except (TypeError, ValueError):  # pragma: no cover - np.array takes almost anything
+        raise InputError(f"{name}: expected an array of integers, got "
+                         f"{type(value).__name__}") from None
+    if a.ndim != 1 or a.shape[0] != m:
+        raise InputError(f"{name}: expected shape ({m},), got {a.shape}")
+    if a.dtype == np.bool_ or not (np.issubdtype(a.dtype, np.integer)
+                                   or np.issubdtype(a.dtype, np.floating)):
+        raise InputError(f"{name}: expected integer quality codes, got dtype {a.dtype}")
+    if np.issubdtype(a.dtype, np.floating):
+        bad = np.flatnonzero(~np.isfinite(a) | (a != np.round(a)))
+        if bad.size:
+            raise InputError(f"{name}: quality codes must be integers, got {a[bad[0]]!r} at "
+                             f"index {int(bad[0])}")
+    bad = np.flatnonzero((a < 0) | (a > Q_DEAD_RECKONING))
+    if bad.size:
+        raise InputError(f"{name}: quality code {a[bad[0]]!r} at index {int(bad[0])} is not "
+                         f"in 0 … 7 (" + ", ".join(f"{k} = {v}" for k, v in GNSS_QUALITY.items())
+                         + ")")
+    out = a.astype(np.int64)
+    out.flags.writeable = False
+    return out
+
+
+def _floor_pair(name: str, value: Any) -> tuple[float, float]:
+    a = _array(name, value, (2,))
+    if np.any(a < 0.0):
+        raise InputError(f"{name}: the horizontal and vertical floors must be >= 0 m, got "
+                         f"{tuple(float(x) for x in a)}")
+    return float(a[0]), float(a[1])
+
+
+@dataclass(frozen=True)
+class GnssSigmaFloor:
+    """Lower bounds of the GNSS fix 1σ per fix quality (``NavConfig.gnss_sigma_floor_m``).
+
+    Each position entry is ``(horizontal, vertical)`` in m: the floor of σ_E, σ_N and of σ_U.
+    The filter uses ``σ = max(σ_reported · gnss_sigma_scale, floor[quality])``; fixes of
+    unknown quality (0) and files without a quality column get no floor, dead-reckoning fixes
+    (7) are not used at all. A floor of 0 is no floor. Defaults: typical achievable accuracy
+    of each solution type (receivers report σ that are too small, e.g. 5 mm for an RTK fix).
+
+    Attributes
+    ----------
+    fix : (2,) m
+        RTK fixed (Q = 1); default (0.02, 0.04).
+    rtk_float : (2,) m
+        RTK float (2); default (0.3, 0.6).
+    sbas, dgps : (2,) m
+        SBAS (3) and DGPS/DGNSS (4); default (1, 2).
+    single : (2,) m
+        Single point / standalone (5); default (2.5, 5).
+    ppp : (2,) m
+        PPP (6); default (0.1, 0.2).
+    velocity : float, m/s
+        Floor of each velocity σ of every quality other than RTK fixed and unknown (2 … 6);
+        default 0.05.
+    """
+
+    fix: Any = (0.02, 0.04)
+    rtk_float: Any = (0.3, 0.6)
+    sbas: Any = (1.0, 2.0)
+    dgps: Any = (1.0, 2.0)
+    single: Any = (2.5, 5.0)
+    ppp: Any = (0.1, 0.2)
+    velocity: float = 0.05
+
+    def __post_init__(self) -> None:
+        _check_floor(self, "GnssSigmaFloor")
+
+    def position_table(self) -> np.ndarray:
+        """(8, 2) m: ``[horizontal, vertical]`` floor by quality code 0 … 7 (0 and 7: 0)."""
+        t = np.zeros((8, 2))
+        for q, f in ((Q_FIX, self.fix), (Q_FLOAT, self.rtk_float), (Q_SBAS, self.sbas),
+                     (Q_DGPS, self.dgps), (Q_SINGLE, self.single), (Q_PPP, self.ppp)):
+            t[q] = f
+        return t
+
+    def velocity_table(self) -> np.ndarray:
+        """(8,) m/s: velocity σ floor by quality code (``velocity`` for 2 … 6, else 0)."""
+        t = np.zeros(8)
+        t[Q_FLOAT:Q_PPP + 1] = self.velocity
+        return t
+
+
+def _check_floor(f: GnssSigmaFloor, prefix: str) -> None:
+    for fld in fields(f):
+        name, v = f"{prefix}.{fld.name}", getattr(f, fld.name)
+        object.__setattr__(f, fld.name, _number(name, v, lo=0.0) if fld.name == "velocity"
+                           else _floor_pair(name, v))
+
+
+def sigma_floor(name: str, value: Any) -> GnssSigmaFloor:
+    """``value`` (a :class:`GnssSigmaFloor` or a mapping of its fields) checked; errors name
+    ``name`` (e.g. ``NavConfig.gnss_sigma_floor_m.fix``)."""
+    if isinstance(value, GnssSigmaFloor):
+        _check_floor(value, name)
+        return value
+    if isinstance(value, Mapping):
+        known = [fld.name for fld in fields(GnssSigmaFloor)]
+        for k in value:
+            if k not in known:
+                raise InputError(f"{name}: unknown quality {k!r}; expected some of "
+                                 f"{', '.join(known)}")
+        kw: dict[str, Any] = {k: (_number(f"{name}.{k}", v, lo=0.0) if k == "velocity"
+                  else _floor_pair(f"{name}.{k}", v)) for k, v in value.items()}
+        return GnssSigmaFloor(**kw)
+    raise InputError(f"{name}: expected a GnssSigmaFloor or a mapping of its fields, got "
+                     f"{type(value).__name__}")
+
+
 # --------------------------------------------------------------------------- inputs
 
 
@@ -122,6 +252,9 @@ class GnssInput:
         Antenna velocity w.r.t. the Earth in the local ENU frame.
     sigma_v : (M, 3) m/s or None
         1σ of the velocity (> 0); given exactly when ``v_enu`` is.
+    quality : (M,) int or None
+        Fix quality per fix, :data:`GNSS_QUALITY` codes 0 … 7 (module docstring: RTKLIB's
+        ``Q``, 0 unknown, 7 dead reckoning = not used); None: unknown for all (no σ floors).
     """
 
     time: Any
@@ -129,6 +262,7 @@ class GnssInput:
     sigma_enu: Any
     v_enu: Any = None
     sigma_v: Any = None
+    quality: Any = None
 
     def __post_init__(self) -> None:
         t = _times("GnssInput.time", self.time)
@@ -151,6 +285,8 @@ class GnssInput:
             if np.any(sv <= 0.0):
                 raise InputError("GnssInput.sigma_v: every 1-sigma must be > 0 m/s")
             object.__setattr__(self, "sigma_v", sv)
+        if self.quality is not None:
+            object.__setattr__(self, "quality", _quality("GnssInput.quality", self.quality, m))
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,11 @@ not increase, an impossible value.
     ``time [s], lat [deg], lon [deg], h [m], sigma_e [m], sigma_n [m], sigma_u [m]``; optional
     velocity ``v_e, v_n, v_u [m/s]`` with ``sigma_ve, sigma_vn, sigma_vu [m/s]`` (all six or
     none). Antenna position (WGS84 geodetic, ellipsoidal height), its 1-σ per ENU axis (> 0),
-    antenna velocity w.r.t. the Earth in the local ENU frame.
+    antenna velocity w.r.t. the Earth in the local ENU frame. Optional fix quality
+    ``quality`` (also ``Q`` as RTKLIB writes it, or ``fix_quality``), unit ``[1]`` or none:
+    integer codes 0 … 7 (RTKLIB ``Q``: 1 fix, 2 float, 3 SBAS, 4 DGPS, 5 single, 6 PPP; 0
+    unknown, 7 dead reckoning; :data:`imunoise.nav.inputs.GNSS_QUALITY`), which select the
+    σ floors ``NavConfig.gnss_sigma_floor_m``.
 ``wheels.csv`` (:func:`read_wheels`)
     ``time [s]`` and any non-empty subset of ``v_fl, v_fr, v_bl, v_br [m/s]`` (wheel-centre
     speeds along the rolling direction, mean over (t_{j−1}, t_j]), optional ``steer [rad]``
@@ -79,6 +83,7 @@ import numpy as np
 from imunoise.errors import InputError
 from imunoise.geo import attitude, earth
 from imunoise.geo.geoid import Heights
+from imunoise.nav.inputs import Q_DEAD_RECKONING
 from imunoise.nav.table import Column, NavFileError, Table, header_names, read_table
 
 __all__ = ["TRAJ_COLUMNS", "TRAJ_ERROR_COLUMNS", "WHEEL_COLUMNS", "NavFileError", "TruthTable",
@@ -191,17 +196,20 @@ def read_gnss(path: str | os.PathLike[str], *, heights: Heights | None = None) -
     -------
     GnssInput
         ``time`` (M,) s, ``lla`` (M, 3) [lat rad, lon rad, h m], ``sigma_enu`` (M, 3) m,
-        ``v_enu`` (M, 3) m/s or None, ``sigma_v`` (M, 3) m/s or None.
+        ``v_enu`` (M, 3) m/s or None, ``sigma_v`` (M, 3) m/s or None, ``quality`` (M,) int
+        or None (the ``quality`` / ``Q`` / ``fix_quality`` column).
 
     Raises
     ------
     NavFileError
-        See the module docstring; also |lat| > 90°, a 1-σ ≤ 0, and an incomplete velocity
-        group (some of ``v_e, v_n, v_u, sigma_ve, sigma_vn, sigma_vu`` but not all).
+        See the module docstring; also |lat| > 90°, a 1-σ ≤ 0, an incomplete velocity
+        group (some of ``v_e, v_n, v_u, sigma_ve, sigma_vn, sigma_vu`` but not all), and a
+        quality that is not an integer in 0 … 7.
     """
     from imunoise.nav.filter.ekf import GnssInput
 
-    cols = [*_GNSS_POS, *(Column(n, "speed", required=False) for n in _GNSS_VEL)]
+    cols = [*_GNSS_POS, *(Column(n, "speed", required=False) for n in _GNSS_VEL),
+            Column("quality", "count", required=False, aliases=("q", "fix_quality"))]
     t = read_table(path, cols)
     have = [n for n in _GNSS_VEL if n in t.columns]
     if have and len(have) != len(_GNSS_VEL):
@@ -224,9 +232,18 @@ def read_gnss(path: str | os.PathLike[str], *, heights: Heights | None = None) -
     if have:
         v = np.column_stack([t.columns[n] for n in _GNSS_VEL[:3]])
         sv = np.column_stack([t.columns[n] for n in _GNSS_VEL[3:]])
+    quality = None
+    if "quality" in t.columns:
+        qv = t.columns["quality"]
+        bad = np.flatnonzero((qv != np.round(qv)) | (qv < 0) | (qv > Q_DEAD_RECKONING))
+        if bad.size:
+            raise t.fail(int(bad[0]), "quality", f"fix quality {float(qv[bad[0]]):g} is not an "
+                         f"integer in 0 … {Q_DEAD_RECKONING} (RTKLIB Q: 1 fix, 2 float, 3 SBAS, "
+                         "4 DGPS, 5 single, 6 PPP; 0 unknown, 7 dead reckoning)")
+        quality = qv.astype(np.int64)
     time = t.columns["time"]
-    _ro(time, lla, sigma, v, sv)
-    return GnssInput(time, lla, sigma, v, sv)
+    _ro(time, lla, sigma, v, sv, quality)
+    return GnssInput(time, lla, sigma, v, sv, quality)
 
 
 # --------------------------------------------------------------------------------- wheels

@@ -39,7 +39,10 @@ QUANTITIES: dict[str, tuple[str, str, str]] = {
     "angle": ("gyro_quantization", "an angle", "rad"),
     "speed": ("accel_quantization", "a speed", "m/s"),
     "length": ("length", "a length", "m"),
+    "count": ("count", "a dimensionless integer", "1"),
 }
+#: Units accepted for a ``"count"`` column (which may also have no unit at all).
+_COUNT_UNITS = ("1", "-", "")
 _LENGTHS: dict[str, float] = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "km": 1e3}
 
 
@@ -99,6 +102,10 @@ def _factor(quantity: str, unit: str) -> float:
     kind, what, example = QUANTITIES[quantity]
     if quantity == "time":
         return parse_unit(unit, "time")[1]
+    if quantity == "count":
+        if unit.strip() not in _COUNT_UNITS:
+            raise InputError(f"unit {unit!r} is not {what} unit (write '[1]' or no unit)")
+        return 1.0
     if quantity == "length":
         u = unit.strip().lower()
         if u not in _LENGTHS:
@@ -196,6 +203,8 @@ def _read_table(p: Path, columns: Sequence[Column], unit_overrides: Mapping[str,
                 continue
             j = jj
             unit = overrides.get(_key(c.name)) or header_units[j]
+            if unit is None and c.quantity == "count":
+                unit = "1"
             if unit is None:
                 raise NavFileError(f"{hdr}, column {names[j]!r}: no unit; write it as "
                                    f"'{names[j]} [{QUANTITIES[c.quantity][2]}]'")

@@ -11,6 +11,16 @@
   ``δ(Ĉω̂)_E = (δψ × ω_ie)_E + (C δω)_E``):
   ``δψ_N = −(C δf)_E/g``, ``δψ_E = (C δf)_N/g``,
   ``δψ_D = −((C δω)_E + Ω sin L δψ_N)/(Ω cos L)``.
+* :func:`motion_align`: the in-motion alignment (no static start; ``NavConfig.align_mode``):
+  at the first GNSS epoch with horizontal course speed ≥ ``motion_align_speed_min``, position
+  and velocity from the fix, yaw from the course (+180° when reversing), roll and pitch from
+  the mean specific force over the neighbouring fix interval (rotated to the alignment epoch
+  with the gyro increments) against ``a − g``, ``a`` the GNSS-derived acceleration; without a
+  usable acceleration pitch from the climb and roll 0 (σ 5°). Forward or reverse: the sign of
+  the wheel speeds when given and decisive, else the forward specific force against the
+  component of ``a − g`` along the velocity (``f_x = ±(a − g)·v̂``), else forward (a warning).
+  :func:`window_moving` decides "auto": the alignment window is not static when the detector
+  flags less than half of it as static or a GNSS velocity in it exceeds max(0.5 m/s, 5σ).
 * :func:`reference_fix`: the fix whose σ sets the initial covariance of the optional GNSS
   position-error states. After a static alignment the initial position is that fix, so its
   error is the fix's: ``δr = e_g + v = −δe_g + v`` (ê_g = 0), and P0 carries
@@ -33,12 +43,21 @@ from imunoise.nav.measurements.kinds.gnss_position import GNSS_WHITE_FLOOR
 from imunoise.nav.measurements.layout import StateLayout
 from imunoise.noise.models import NoiseModel
 
-__all__ = ["GNSS_WHITE_FLOOR", "Init", "initialize", "reference_fix", "sensor_p0",
-           "static_flags"]
+__all__ = ["GNSS_WHITE_FLOOR", "MOTION_HEADING_MARGIN", "MOTION_TILT_MARGIN", "Init",
+           "initialize", "motion_align", "reference_fix", "sensor_p0", "static_flags",
+           "window_moving"]
 
 #: Initial 1σ used for a bias/scale state whose figure the model lacks (accel m/s², gyro
 #: rad/s, scale factor): a conservative consumer-MEMS level.
 DEFAULT_SIGMA = {"accel": 0.05, "gyro": 0.01, "scale": 1e-3}
+#: In-motion alignment: extra heading 1σ (sideslip, lever arm, course noise model), rad.
+MOTION_HEADING_MARGIN = math.radians(2.0)
+#: In-motion alignment: extra roll/pitch 1σ (GNSS vs IMU timing, antenna acceleration), rad.
+MOTION_TILT_MARGIN = math.radians(1.0)
+#: Roll 1σ when it cannot be derived (no usable GNSS acceleration), rad.
+MOTION_ROLL_SIGMA = math.radians(5.0)
+#: Smallest |(a − g)·v̂| (m/s²) that tells forward from reverse with the IMU.
+REVERSE_ACCEL_MIN = 0.2
 
 
 def static_flags(t: np.ndarray, dth: np.ndarray, dv: np.ndarray, dts: np.ndarray,
@@ -172,8 +191,14 @@ def _tilt_rows(lay: StateLayout, C: np.ndarray, f_b: np.ndarray, w_b: np.ndarray
 def initialize(t: np.ndarray, dth: np.ndarray, dv: np.ndarray, dts: np.ndarray,
                static: np.ndarray, gnss: Any, config: Any, lay: StateLayout,
                model: NoiseModel, initial: Any, lever_g: np.ndarray,
-               g_var: np.ndarray | None) -> Init:
-    """The initial nominal and covariance (see the module docstring and :mod:`.ekf`)."""
+               g_var: np.ndarray | None,
+               course: tuple[np.ndarray, np.ndarray] | None = None,
+               wheels: Any = None) -> Init:
+    """The initial nominal and covariance (see the module docstring and :mod:`.ekf`).
+
+    ``course``: the GNSS course velocity (M, 3) NED m/s and its variance (None: not usable);
+    ``wheels``: the wheel input (forward/reverse of the in-motion alignment).
+    """
     half = 0.5 * float(np.median(dts))
     p0s, notes = sensor_p0(lay)
     n = lay.n
@@ -192,6 +217,28 @@ def initialize(t: np.ndarray, dth: np.ndarray, dv: np.ndarray, dts: np.ndarray,
         raise InputError("gnss: the static alignment needs GNSS fixes for the position (or "
                          "give initial=InitialState(...))")
     k0 = int(np.searchsorted(t, t[0] + config.align_s - half))
+    mode = str(getattr(config, "align_mode", "static"))
+    if mode != "static":
+        moving, why = window_moving(t, static, k0, np.asarray(gnss.time), course, config)
+        if mode == "motion" or moving:
+            assert g_var is not None
+            got = motion_align(t, dth, dv, dts, gnss, course, config, lay, model, lever_g,
+                               g_var, wheels, p0s)
+            if got is not None:
+                lead = ("align_mode='motion'" if mode == "motion" else
+                        f"the first {config.align_s:g} s are not static ({why})")
+                return Init(got.k0, got.pos, got.v, got.q, got.P, False, got.method,
+                            (*notes, f"alignment: {lead}: in-motion alignment",
+                             *got.notes))
+            need = (f"no GNSS epoch with a horizontal speed >= "
+                    f"{config.motion_align_speed_min:g} m/s" if course is not None else
+                    "the GNSS fixes give no course velocity (no v_enu, fewer than 3 fixes)")
+            if mode == "motion":
+                raise InputError(f"NavConfig.align_mode: the in-motion alignment needs a GNSS "
+                                 f"course: {need}")
+            notes.append(f"alignment: the first {config.align_s:g} s are not static ({why}) "
+                         f"but the in-motion alignment is impossible ({need}): static "
+                         f"alignment used anyway")
     if k0 >= t.size - 1:
         raise InputError(f"NavConfig.align_s: {config.align_s!r} s is not shorter than the IMU "
                          f"record ({t[-1] - t[0]!r} s)")
@@ -263,3 +310,215 @@ def initialize(t: np.ndarray, dth: np.ndarray, dv: np.ndarray, dts: np.ndarray,
     pos = _lever_to_imu(fix, C, lever_g)
     return Init(k0, pos, np.zeros(3), attitude.rpy_to_quat(rpy), 0.5 * (P + P.T), not heading,
                 method, tuple(notes))
+
+
+def window_moving(t: np.ndarray, static: np.ndarray, k0: int, gnss_time: np.ndarray,
+                  course: tuple[np.ndarray, np.ndarray] | None,
+                  config: Any) -> tuple[bool, str]:
+    """Is the static alignment window (up to epoch ``k0``) not static, and why.
+
+    Not static: the detector flags less than half of the window (after its first
+    ``static_window_s``) as static, or a GNSS course velocity in the window has a horizontal
+    speed above max(0.5 m/s, 5σ).
+    """
+    kk = min(k0, t.size - 1)
+    sel = t[: kk + 1] >= t[0] + config.static_window_s
+    if np.any(sel):
+        frac = float(np.mean(static[: kk + 1][sel] != 0))
+        if frac < 0.5:
+            return True, f"the static detector flags only {100 * frac:.0f} % as static"
+    if course is not None:
+        cv, cvv = course
+        inw = gnss_time <= t[kk] + 0.5 * float(t[1] - t[0] if t.size > 1 else 0.0)
+        vh = np.hypot(cv[inw, 0], cv[inw, 1])
+        sh = np.sqrt(0.5 * (cvv[inw, 0] + cvv[inw, 1]))
+        mv = vh > np.maximum(0.5, 5.0 * sh)
+        if np.any(mv):
+            return True, (f"the GNSS speed is {vh[mv][0]:.2g} m/s at "
+                          f"{gnss_time[inw][mv][0]:.2f} s")
+    return False, ""
+
+
+def _bias_sigma(axes: Any) -> float:
+    """Largest turn-on (else in-run) bias 1σ of a sensor triad (0 when the model has none)."""
+    out = 0.0
+    for a in axes:
+        b = a.turn_on_bias if a.turn_on_bias is not None else a.bias_instability
+        out = max(out, float(b or 0.0))
+    return out
+
+
+def _mean_force(t: np.ndarray, dth: np.ndarray, dv: np.ndarray, ka: int, kb: int,
+                k0: int) -> np.ndarray:
+    """Mean specific force over (t_ka, t_kb], m/s², in the body frame of epoch ``k0``.
+
+    The increments are rotated with the gyro increments (C_{b0 b_k} by composition, each
+    increment at its interval's midpoint; Earth and transport rate neglected over the few
+    seconds)."""
+    R = np.eye(3)
+    acc = np.zeros(3)
+    for k in range(k0 + 1, kb + 1):  # forward from k0
+        h = attitude.rotvec_to_dcm(0.5 * dth[k])
+        if k > ka:
+            acc += (R @ h) @ dv[k]
+        R = R @ h @ h
+    R = np.eye(3)
+    for k in range(k0, ka, -1):  # backward: C_{b0 b_(k−1)} = C_{b0 b_k} exp(−dθ_k)
+        h = attitude.rotvec_to_dcm(-0.5 * dth[k])
+        if k <= kb:
+            acc += (R @ h) @ dv[k]
+        R = R @ h @ h
+    return acc / float(t[kb] - t[ka])
+
+
+def _tilt_from_force(f_b: np.ndarray, f_n: np.ndarray, yaw: float,
+                     pitch_hint: float) -> tuple[float, float]:
+    """Roll and pitch (rad) with ``Rz(yaw) Ry(θ) Rx(φ) f_b = f_n`` in direction (the pitch
+    root nearest ``pitch_hint``)."""
+    u = attitude.rot_z(yaw).T @ f_n
+    u = u * (np.linalg.norm(f_b) / max(float(np.linalg.norm(u)), 1e-9))
+    r = math.hypot(u[0], u[2])
+    alpha = math.atan2(u[2], u[0])
+    c = math.acos(max(-1.0, min(1.0, float(f_b[0]) / max(r, 1e-9))))
+    cands = [c - alpha, -c - alpha]
+    pitch = min((math.remainder(x, 2 * math.pi) for x in cands),
+                key=lambda x: abs(math.remainder(x - pitch_hint, 2 * math.pi)))
+    u2 = attitude.rot_y(pitch).T @ u
+    roll = math.remainder(math.atan2(u2[2], u2[1]) - math.atan2(f_b[2], f_b[1]), 2 * math.pi)
+    return roll, pitch
+
+
+def _wheel_sign(wheels: Any, t_fix: float, threshold: float) -> float:
+    """+1 / −1: the mean signed wheel speed within ±0.5 s of ``t_fix`` is beyond
+    ``threshold``; 0: no decisive reading."""
+    if wheels is None:
+        return 0.0
+    wt = np.asarray(wheels.time)
+    sel = np.abs(wt - t_fix) <= 0.5
+    if not np.any(sel):
+        return 0.0
+    s = np.asarray(wheels.speed)[sel]
+    s = s[np.isfinite(s)]
+    if s.size == 0:
+        return 0.0
+    m = float(np.mean(s))
+    return 0.0 if abs(m) <= threshold else math.copysign(1.0, m)
+
+
+def motion_align(t: np.ndarray, dth: np.ndarray, dv: np.ndarray, dts: np.ndarray, gnss: Any,
+                 course: tuple[np.ndarray, np.ndarray] | None, config: Any,
+                 lay: StateLayout, model: NoiseModel, lever_g: np.ndarray,
+                 g_var: np.ndarray, wheels: Any, p0s: np.ndarray) -> Init | None:
+    """The in-motion alignment (module docstring); None without a usable GNSS epoch."""
+    if course is None:
+        return None
+    cv, cvv = course
+    gt = np.asarray(gnss.time)
+    half = 0.5 * float(np.median(dts))
+    vh_all = np.hypot(cv[:, 0], cv[:, 1])
+    usable = np.all(cvv < 1e5, axis=1) & np.all(np.isfinite(cv), axis=1)
+    cand = np.flatnonzero(usable & (vh_all >= config.motion_align_speed_min)
+                          & (gt > t[0] + half) & (gt < t[-2] - half))
+    if cand.size == 0:
+        return None
+    j = int(cand[0])
+    k0 = int(np.searchsorted(t, gt[j] - half))
+    notes: list[str] = []
+    fix = np.asarray(gnss.lla)[j]
+    lat, hgt = float(fix[0]), float(fix[2])
+    g = float(earth.normal_gravity(lat, hgt))
+    # the neighbouring fix interval for the GNSS acceleration (≤ 2.5 s each side)
+    a_i = j - 1 if j >= 1 and usable[j - 1] and gt[j] - gt[j - 1] <= 2.5 else j
+    b_i = j + 1 if j + 1 < gt.size and usable[j + 1] and gt[j + 1] - gt[j] <= 2.5 else j
+    acc_n = None
+    f_b = None
+    var_a = math.inf
+    if b_i != a_i:
+        dtf = float(gt[b_i] - gt[a_i])
+        ka = int(np.searchsorted(t, gt[a_i] - half))
+        kb = min(int(np.searchsorted(t, gt[b_i] - half)), t.size - 1)
+        if kb > ka:
+            acc_n = (cv[b_i] - cv[a_i]) / dtf
+            var_a = float(np.mean(cvv[a_i, :2] + cvv[b_i, :2])) / dtf**2
+            f_b = _mean_force(t, dth, dv, ka, kb, k0)
+    if acc_n is not None and math.sqrt(var_a) / g > MOTION_ROLL_SIGMA:
+        acc_n = None  # too noisy (course from position differences): not used
+    # body rate near the fix (lever-arm velocity)
+    lo, hi = max(k0 - 5, 1), min(k0 + 5, t.size - 1)
+    w_b = np.sum(dth[lo:hi + 1], axis=0) / float(np.sum(dts[lo:hi + 1]))
+    f_n = None if acc_n is None else acc_n - earth.gravity_ned(lat, hgt)
+    # forward or reverse
+    sgn = _wheel_sign(wheels, float(gt[j]), float(config.static_speed_threshold))
+    how = "wheel speeds"
+    if sgn == 0.0 and f_n is not None and f_b is not None:
+        along = float(f_n @ cv[j]) / float(np.linalg.norm(cv[j]))
+        if abs(along) >= REVERSE_ACCEL_MIN:
+            sgn = 1.0 if float(f_b[0]) * along > 0.0 else -1.0
+            how = "forward specific force vs the GNSS acceleration along the course"
+    if sgn == 0.0:
+        sgn = 1.0
+        how = "undecided (no wheel speed, no acceleration or slope): forward assumed"
+        notes.append("alignment: forward or reverse cannot be told at the in-motion "
+                     "alignment; forward assumed")
+    v_ant = np.array(cv[j], dtype=np.float64)
+    v = v_ant.copy()
+    rpy = np.zeros(3)
+    sig_roll = sig_pitch = MOTION_ROLL_SIGMA
+    for _ in range(2):  # the lever-arm velocity needs the attitude: one refinement
+        vhh = math.hypot(v[0], v[1])
+        yaw = math.atan2(v[1], v[0]) + (math.pi if sgn < 0 else 0.0)
+        climb = math.atan2(-v[2], vhh)
+        pitch_c = climb if sgn > 0 else -climb
+        if f_n is not None and f_b is not None:
+            roll, pitch = _tilt_from_force(f_b, f_n, yaw, pitch_c)
+            sig_roll = sig_pitch = math.hypot(math.sqrt(var_a) / g, MOTION_TILT_MARGIN,
+                                              _bias_sigma(model.accel) / g)
+        else:
+            roll, pitch = 0.0, pitch_c
+            sig_roll = MOTION_ROLL_SIGMA
+            sig_pitch = math.hypot(math.sqrt(float(cvv[j, 2])) / max(vhh, 1e-3),
+                                   2.0 * MOTION_TILT_MARGIN)
+        rpy = np.array([roll, pitch, math.remainder(yaw, 2 * math.pi)])
+        C = attitude.rpy_to_dcm(rpy)
+        v = v_ant - C @ np.cross(w_b, lever_g)
+    C = attitude.rpy_to_dcm(rpy)
+    vh = math.hypot(v[0], v[1])
+    sv2 = 0.5 * float(cvv[j, 0] + cvv[j, 1])
+    sig_yaw = math.sqrt(sv2 / vh**2 + MOTION_HEADING_MARGIN**2)
+    n = lay.n
+    P = np.zeros((n, n))
+    P[9:, 9:] = np.diag(p0s)
+    cy, sy = math.cos(rpy[2]), math.sin(rpy[2])
+    Rz = np.array([[cy, -sy], [sy, cy]])
+    P[6:8, 6:8] = Rz @ np.diag([sig_roll**2, sig_pitch**2]) @ Rz.T
+    P[8, 8] = sig_yaw**2
+    satt2 = max(sig_roll, sig_pitch, sig_yaw) ** 2
+    lev2 = float(lever_g @ lever_g) * satt2  # the lever arm turned by the attitude error
+    P[0:3, 0:3] = np.diag(g_var[j]) + lev2 * np.eye(3)
+    if acc_n is not None:
+        ext = float(np.linalg.norm(acc_n)) * half
+    else:
+        ext = 0.0
+    P[3:6, 3:6] = np.diag(cvv[j]) + (lev2 * float(w_b @ w_b) + ext**2) * np.eye(3)
+    if lay.g0 >= 0:  # the initial position error is the fix's (module docstring)
+        gs = slice(lay.g0, lay.g0 + 3)
+        w = max(1.0 - float(config.gnss_error_fraction), GNSS_WHITE_FLOOR)
+        P[0:3, 0:3] = lev2 * np.eye(3) + P[gs, gs] + w * np.diag(g_var[j])
+        P[0:3, gs] = -P[gs, gs]
+        P[gs, 0:3] = P[0:3, gs].T
+    pos = _lever_to_imu(fix, C, lever_g)
+    dtk = float(t[k0] - gt[j])  # the fix time to the initial epoch (≤ half an interval)
+    rm = float(earth.meridian_radius(lat)) + hgt
+    rn = float(earth.prime_vertical_radius(lat)) + hgt
+    pos = pos + np.array([v[0] * dtk / rm, v[1] * dtk / (rn * math.cos(lat)), -v[2] * dtk])
+    if acc_n is not None:
+        v = v + acc_n * dtk
+    tilt = ("roll and pitch from the specific force minus the GNSS acceleration"
+            if f_n is not None else "pitch from the climb, roll 0 (no usable GNSS "
+            "acceleration)")
+    notes.append(f"alignment: in motion at {t[k0]:.3f} s (GNSS speed {vh:.3g} m/s), heading "
+                 f"from the GNSS course ({'reverse' if sgn < 0 else 'forward'}: {how}), "
+                 f"{tilt}; 1-sigma roll {math.degrees(sig_roll):.2g} deg, pitch "
+                 f"{math.degrees(sig_pitch):.2g} deg, heading {math.degrees(sig_yaw):.2g} deg")
+    return Init(k0, pos, v, attitude.rpy_to_quat(rpy), 0.5 * (P + P.T), False, "motion_gnss",
+                tuple(notes))

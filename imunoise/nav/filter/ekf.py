@@ -180,6 +180,17 @@ of the loop. Roll/pitch and heading errors after the static alignment are correl
 sensor errors (they absorb the accelerometer and gyro biases); P0 carries that correlation
 (``_align``). Position from the last GNSS fix at or before the end of the alignment (else the
 first one after).
+(c) In-motion alignment (``align_mode = "motion"``, or "auto" when the first ``align_s`` are
+not static; :func:`imunoise.nav.filter.align.motion_align`): the filter *waits* (no
+propagation) until the first GNSS epoch with horizontal course speed ≥
+``motion_align_speed_min`` and starts there: position and velocity from that fix (lever arm
+removed), yaw from the course (+180° when reversing: signed wheel speeds when given, else the
+forward specific force against the GNSS acceleration along the course), roll and pitch from
+the specific force with the GNSS-derived acceleration removed (the IMU mean over the
+neighbouring fix interval, rotated to the alignment epoch); without a usable acceleration,
+pitch from the climb ``atan2(−v_D, |v_h|)`` and roll 0 with 5° σ. P0: heading σ² =
+σ_v²/|v_h|² + (2°)², tilt σ from the acceleration σ plus 1°. No heading is pending
+afterwards; the fix used is not applied again as an update.
 
 Measurements at or before the initial epoch are not used; a measurement is processed at the
 IMU epoch nearest to its time (several of one kind within one IMU interval: the first is used,
@@ -195,6 +206,7 @@ after a one-off compilation of ≈ 30-60 s (cached on disk). The three GNSS erro
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -211,6 +223,7 @@ from imunoise.nav.filter.dynamics import gate_thresholds
 from imunoise.nav.filter.result import KINDS, MeasurementStats, NavResult, build_result, nees
 from imunoise.nav.inputs import (
     GnssInput,
+    GnssSigmaFloor,
     ImuInput,
     InitialState,
     WheelInput,
@@ -218,6 +231,7 @@ from imunoise.nav.inputs import (
     _bool,
     _number,
     _vec_tuple,
+    sigma_floor,
 )
 from imunoise.nav.measurements import protocol as _p
 from imunoise.nav.measurements import registry
@@ -232,10 +246,13 @@ from imunoise.nav.measurements.layout import (
 from imunoise.noise.models import NoiseModel
 from imunoise.serialize import jsonable
 
-__all__ = ["BODY_FRAMES", "HEADING_RESET_MARGIN", "KINDS", "STEER_SPEED_MIN", "WHEEL_CONFIGS",
+__all__ = ["ALIGN_MODES", "BODY_FRAMES", "HEADING_RESET_MARGIN", "KINDS", "STEER_SPEED_MIN",
+           "WHEEL_CONFIGS",
            "GnssInput", "ImuInput", "InitialState", "MeasurementStats", "NavConfig",
            "NavResult", "WheelInput", "nees", "run"]
 
+#: Initialisation modes without a given initial state (``NavConfig.align_mode``).
+ALIGN_MODES: tuple[str, ...] = ("auto", "static", "motion")
 #: Body frames of the inputs.
 BODY_FRAMES: tuple[str, ...] = ("flu", "frd")
 #: Target covariance step of the default ``cov_every``, s.
@@ -306,6 +323,15 @@ class NavConfig:
         Largest predicted heading 1σ, rad, for which gyro-compassing is used (default 5°).
     heading_speed_min : float
         Horizontal GNSS speed, m/s, from which the course sets the heading (default 3).
+    align_mode : {"auto", "static", "motion"}
+        Initialisation without ``initial``: "static" levels over the first ``align_s``
+        (module docstring, (b)); "motion" aligns in motion at the first GNSS epoch with a
+        horizontal speed ≥ ``motion_align_speed_min`` (module docstring, (c)); "auto"
+        (default) uses the static alignment unless the vehicle moves during ``align_s`` (the
+        static detector flags less than half of it as static, or a GNSS velocity shows
+        motion), and says which in ``NavResult.init_method`` and the warnings.
+    motion_align_speed_min : float
+        Horizontal GNSS speed, m/s, from which the in-motion alignment starts (default 1).
     earth_rotation : bool
         Include the Earth rate (False for data simulated without it).
     out_every : int, optional
@@ -334,6 +360,13 @@ class NavConfig:
         this multiple of its χ²_m median (> 1; default 10).
     sigma_pos_limit : float
         Horizontal position 1σ, m, above which an epoch is flagged invalid (default 100).
+    gnss_sigma_floor_m : GnssSigmaFloor or mapping
+        Lower bounds of the GNSS fix σ per fix quality (``GnssInput.quality``, RTKLIB ``Q``):
+        ``σ = max(σ_reported · gnss_sigma_scale, floor[quality])`` per axis (horizontal for
+        N and E, vertical for D); velocity σ ≥ ``velocity`` (0.05 m/s) for the qualities 2 … 6.
+        Defaults (h, v m): fix 0.02/0.04, float 0.3/0.6, SBAS and DGPS 1/2, single 2.5/5, PPP
+        0.1/0.2; unknown quality (0, or no quality column): no floor; dead reckoning (7): the
+        fix is skipped (counted). See :class:`~imunoise.nav.inputs.GnssSigmaFloor`.
     """
 
     layout: str = "ins15"
@@ -363,6 +396,8 @@ class NavConfig:
     align_s: float = 20.0
     gyrocompass_max_error: float = 5.0 * DEG
     heading_speed_min: float = 3.0
+    align_mode: str = "auto"
+    motion_align_speed_min: float = 1.0
     earth_rotation: bool = True
     out_every: int | None = None
     body_frame: str = "flu"
@@ -375,6 +410,7 @@ class NavConfig:
     consistency_window_s: float = 60.0
     consistency_nis_ratio: float = 10.0
     sigma_pos_limit: float = 100.0
+    gnss_sigma_floor_m: Any = dataclasses.field(default_factory=GnssSigmaFloor)
 
     def __post_init__(self) -> None:
         p = "NavConfig."
@@ -419,6 +455,11 @@ class NavConfig:
             _number(p + name, getattr(self, name), lo=0.0, open_lo=True)
         for name in ("wheel_scale_rw", "zaru_sigma", "static_speed_threshold", "align_s"):
             _number(p + name, getattr(self, name), lo=0.0)
+        if self.align_mode not in ALIGN_MODES:
+            raise InputError(f"{p}align_mode: expected one of {ALIGN_MODES}, got "
+                             f"{self.align_mode!r}")
+        _number(p + "motion_align_speed_min", self.motion_align_speed_min, lo=0.0,
+                open_lo=True)
         ns = _vec_tuple(p + "nhc_sigma", self.nhc_sigma, 2)
         if min(ns) <= 0.0:
             raise InputError(f"{p}nhc_sigma: both 1-sigma values must be > 0 m/s, got {ns}")
@@ -446,6 +487,8 @@ class NavConfig:
         for name in ("gnss_sigma_scale", "consistency_window_s", "sigma_pos_limit"):
             _number(p + name, getattr(self, name), lo=0.0, open_lo=True)
         _number(p + "consistency_nis_ratio", self.consistency_nis_ratio, lo=1.0, open_lo=True)
+        object.__setattr__(self, "gnss_sigma_floor_m",
+                           sigma_floor(p + "gnss_sigma_floor_m", self.gnss_sigma_floor_m))
 
     @property
     def wheels_used(self) -> tuple[str, ...]:
@@ -602,19 +645,24 @@ def run(imu: ImuInput, noise_model: NoiseModel, config: NavConfig | None = None,
         g_t, g_lla, g_var, g_v, g_vvar = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)),
                                           np.zeros((0, 3)), np.zeros((0, 3)))
         has_v = False
+    c_v, c_vvar, has_course = g_v, g_vvar, has_v
+    if gnss is not None and not has_v and g_t.size >= 3:
+        c_v, c_vvar = _course_velocity(g_t, g_lla, g_var)
+        has_course = True
     init = _align.initialize(t, dth, dvl, dts, static, gnss, cfg, lay, noise_model, initial,
-                             lev_g, g_var)
+                             lev_g, g_var, (c_v, c_vvar) if has_course else None, wheels)
     notes += list(init.notes)
     gdata = None
     if gnss is not None:
-        c_v, c_vvar, has_course = g_v, g_vvar, has_v
-        if init.pending and not has_v and g_t.size >= 3:
-            c_v, c_vvar = _course_velocity(g_t, g_lla, g_var)
-            has_course = True
-            notes.append("heading: the GNSS fixes have no velocity; the heading reset uses "
-                         "central differences of the fix positions (coarse: σ_v = σ_pos/"
-                         "(√2 Δt))")
-        gdata = _p.GnssData(g_t, g_lla, g_var, g_v, g_vvar, has_v, c_v, c_vvar, has_course)
+        if not has_v and has_course and (init.pending or init.method == "motion_gnss"):
+            notes.append(f"heading: the GNSS fixes have no velocity; the "
+                         f"{'in-motion alignment' if not init.pending else 'heading reset'} "
+                         f"uses central differences of the fix positions (coarse: σ_v = "
+                         f"σ_pos/(√2 Δt))")
+        elif not init.pending:
+            c_v, c_vvar, has_course = g_v, g_vvar, has_v
+        gdata = _p.GnssData(g_t, g_lla, g_var, g_v, g_vvar, has_v, c_v, c_vvar, has_course,
+                            quality=gnss.quality)
     wdata = None if wheels is None else _p.WheelData(wt, wdt, wspd, wsteer, wmask)
     k0 = init.k0
     rate = 1.0 / tau

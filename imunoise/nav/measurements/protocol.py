@@ -336,6 +336,9 @@ class GnssData:
         velocity, else central differences of the fix positions
     has_course : bool
         ``course_v`` is usable (a fix velocity or ≥ 3 fixes).
+    quality : (M,) int or None
+        Fix quality codes (``GnssInput.quality``, :data:`imunoise.nav.inputs.GNSS_QUALITY`);
+        None: unknown.
     """
 
     time: np.ndarray
@@ -347,6 +350,7 @@ class GnssData:
     course_v: np.ndarray
     course_vvar: np.ndarray
     has_course: bool
+    quality: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -22,14 +22,18 @@ that needs the heading may initialise it".
 Robustness (the loop's generic path): Huber-type down-weighting (``robust``), recovery of
 the position and velocity covariance after ``NavConfig.reject_streak`` consecutive rejections
 (``recovery = ("pos", "vel")``), and its innovations decide the run's consistency verdict
-(``monitor``). The fix σ reach the unit already scaled by ``NavConfig.gnss_sigma_scale``.
+(``monitor``). The fix σ reach the unit already scaled by ``NavConfig.gnss_sigma_scale``;
+``prepare`` raises them to the fix quality's floor (``NavConfig.gnss_sigma_floor_m``, σ =
+max(σ·scale, floor[quality])) and marks the dead-reckoning fixes (quality 7): ``predict``
+returns SKIPPED for them (counted) and their course velocity is zeroed so that the heading
+initialisation does not use them either.
 
 Schedule: at the fix time stamps, after the other built-in kinds (order 50). NavConfig:
 ``gnss_lever_arm_b``, ``gnss_error_tau_s``, ``gnss_error_fraction``, ``heading_speed_min``.
 Parameters ``par``: lever (3, m FRD), R factor w, fraction, the three GNSS-error ``dec``
 (−1/τ, 1/s), course-velocity flag, heading speed minimum (m/s), heading margin (rad). Table:
 t (s), lat, lon (rad), h (m), σ²_N, σ²_E, σ²_D (m²), course velocity N, E, D (m/s) and its
-variance (m²/s²).
+variance (m²/s²), and optionally a skip flag (nonzero: not used; ``prepare`` adds it).
 """
 
 from __future__ import annotations
@@ -43,12 +47,13 @@ from numba import njit
 from imunoise.constants import DEG
 from imunoise.geo.kernels import radii_h
 from imunoise.nav.filter import kernels as _k
+from imunoise.nav.inputs import Q_DEAD_RECKONING
 from imunoise.nav.measurements import protocol as _p
 from imunoise.nav.measurements.layout import LAY_G0, NavState, StateLayout, vec3
 
-__all__ = ["GNSS_WHITE_FLOOR", "HEADING_RESET_MARGIN", "N_PAR", "UNIT", "gnss_pos",
-           "gnss_position", "heading_init", "params", "predict", "prepare", "rotate_yaw",
-           "wrap"]
+__all__ = ["GNSS_WHITE_FLOOR", "HEADING_RESET_MARGIN", "N_PAR", "UNIT", "floored_variance",
+           "gnss_pos", "gnss_position", "heading_init", "params", "predict", "prepare",
+           "rotate_yaw", "wrap"]
 
 #: Fraction of each fix's variance always kept white in R when the GNSS error states carry the
 #: rest (with ``gnss_error_fraction`` = 1 it keeps S positive definite; it adds 1e-4 of the fix
@@ -60,8 +65,8 @@ HEADING_RESET_MARGIN = 1.0 * DEG
 # parameter slots
 P_LEVER, P_WHITE, P_FRAC, P_DEC, P_HASV, P_VMIN, P_MARGIN = 0, 3, 4, 5, 8, 9, 10
 N_PAR = 11
-# table columns
-C_T, C_LLA, C_VAR, C_V, C_VVAR = 0, 1, 4, 7, 10
+# table columns (C_SKIP: optional 14th column, nonzero = skip the fix; added by prepare)
+C_T, C_LLA, C_VAR, C_V, C_VVAR, C_SKIP = 0, 1, 4, 7, 10, 13
 N_COL = 13
 
 
@@ -120,6 +125,8 @@ def predict(pos: np.ndarray, v: np.ndarray, C: np.ndarray, sens: np.ndarray, qs:
             zhat: np.ndarray, r: np.ndarray, H: np.ndarray,
             R: np.ndarray) -> int:  # pragma: no cover - compiled
     """The protocol function (module docstring): 3 rows, residual in NED metres."""
+    if data.shape[1] > C_SKIP and data[j, C_SKIP] != 0.0:
+        return _p.SKIPPED  # a dead-reckoning fix (quality 7)
     g0 = lay[LAY_G0]
     _set_gnss_psd(qs, par, data, j, g0)
     gnss_pos(pos, C, par[P_LEVER:P_LEVER + 3], sens, g0, zhat, H)
@@ -277,15 +284,35 @@ def prepare(ctx: _p.RunContext) -> _p.UnitData | None:
     dec = lay.dec[g0 - 9:g0 - 6] if g0 >= 0 else np.zeros(3)
     par = params(ctx.lever_gnss, white=white, fraction=cfg.gnss_error_fraction, dec=dec,
                  has_course=g.has_course, heading_speed_min=cfg.heading_speed_min)
-    tab = table(g.time, g.lla, g.var, g.course_v, g.course_vvar)
+    var, skip = floored_variance(g.var, g.quality, cfg.gnss_sigma_floor_m)
+    course_v = g.course_v
+    if skip.any():  # a dead-reckoning fix neither updates nor initialises the heading
+        course_v = np.where(skip[:, None], 0.0, course_v)
+    tab = np.column_stack([table(g.time, g.lla, var, course_v, g.course_vvar),
+                           skip.astype(np.float64)])
     return _p.UnitData(par, tab, start=_p.first_row(g.time, ctx))
+
+
+def floored_variance(var: np.ndarray, quality: np.ndarray | None,
+                     floor: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The fix variances (M, 3) N, E, D (m², already × ``gnss_sigma_scale``²) raised to the
+    quality's σ floor (horizontal on N and E, vertical on D; ``NavConfig.gnss_sigma_floor_m``)
+    and the (M,) bool mask of the dead-reckoning fixes (quality 7), which are skipped."""
+    var = np.asarray(var, dtype=np.float64)
+    if quality is None:
+        return var, np.zeros(var.shape[0], dtype=bool)
+    q = np.asarray(quality, dtype=np.int64)
+    hv = floor.position_table()[q]  # (M, 2) m
+    fl = np.column_stack([hv[:, 0], hv[:, 0], hv[:, 1]])
+    return np.maximum(var, fl * fl), q == Q_DEAD_RECKONING
 
 
 UNIT = _p.MeasurementUnit(
     name="gnss_pos", predict=predict, prepare=prepare, max_rows=3, dof=3,
     schedule=_p.Schedule(by="table", needs_heading=True), init=heading_init, order=50,
     config=("gnss_lever_arm_b", "gnss_error_tau_s", "gnss_error_fraction",
-            "heading_speed_min", "gnss_sigma_scale", "huber_alpha", "reject_streak"),
+            "heading_speed_min", "gnss_sigma_scale", "huber_alpha", "reject_streak",
+            "gnss_sigma_floor_m"),
     description="GNSS antenna position fix (lat, lon, h), residual in NED m",
     robust=True, recovery=("pos", "vel"), monitor=True)
 

@@ -8,12 +8,15 @@ states.
 
 Robust (Huber-type down-weighting) and recovering the velocity covariance after
 ``NavConfig.reject_streak`` consecutive rejections (the loop's generic path); σ_v scaled by
-``NavConfig.gnss_sigma_scale``.
+``NavConfig.gnss_sigma_scale``, then floored by the fix quality: σ_v ≥
+``NavConfig.gnss_sigma_floor_m.velocity`` (0.05 m/s) for the qualities 2 … 6 (not RTK fixed,
+not unknown); dead-reckoning fixes (quality 7) are skipped (counted).
 
 Schedule: at the fix time stamps (its own table, the same times as ``gnss_pos``), after the
 position (order 60); not while the heading is unknown. NavConfig: ``use_gnss_velocity``,
 ``gnss_lever_arm_b`` (used only when the fixes carry a velocity). Parameters ``par``: lever
-(3, m FRD). Table: t (s), v N, E, D (m/s), σ²_v N, E, D (m²/s²).
+(3, m FRD). Table: t (s), v N, E, D (m/s), σ²_v N, E, D (m²/s²), optionally a skip flag
+(nonzero: not used; ``prepare`` adds it).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import numpy as np
 from numba import njit
 
 from imunoise.nav.filter import kernels as _k
+from imunoise.nav.inputs import Q_DEAD_RECKONING
 from imunoise.nav.measurements import protocol as _p
 from imunoise.nav.measurements.kinematics import add_gyro_rows, body_point, omega_rows
 from imunoise.nav.measurements.layout import (
@@ -92,6 +96,8 @@ def predict(pos: np.ndarray, v: np.ndarray, C: np.ndarray, sens: np.ndarray, qs:
             zhat: np.ndarray, r: np.ndarray, H: np.ndarray,
             R: np.ndarray) -> int:  # pragma: no cover - compiled
     """The protocol function (module docstring): 3 rows, m/s."""
+    if data.shape[1] > 7 and data[j, 7] != 0.0:
+        return _p.SKIPPED  # a dead-reckoning fix (quality 7)
     gidx, gax = gyro_states(lay)
     D = np.empty((3, H.shape[1]))
     gnss_vel(pos, v, C, ctx[_p.CTX_WIB:_p.CTX_WIB + 3], par[0:3], ctx[_p.CTX_OMEGA], gidx, gax,
@@ -112,7 +118,14 @@ def prepare(ctx: _p.RunContext) -> _p.UnitData | None:
     g = ctx.gnss
     if g is None or not (ctx.config.use_gnss_velocity and g.has_v):
         return None
-    tab = np.column_stack([g.time, g.v, g.vvar])
+    vvar = np.asarray(g.vvar, dtype=np.float64)
+    skip = np.zeros(g.time.size)
+    if g.quality is not None:
+        q = np.asarray(g.quality, dtype=np.int64)
+        fl = ctx.config.gnss_sigma_floor_m.velocity_table()[q]
+        vvar = np.maximum(vvar, (fl * fl)[:, None])
+        skip = (q == Q_DEAD_RECKONING).astype(np.float64)
+    tab = np.column_stack([g.time, g.v, vvar, skip])
     return _p.UnitData(params(ctx.lever_gnss), tab, start=_p.first_row(g.time, ctx))
 
 
@@ -120,7 +133,7 @@ UNIT = _p.MeasurementUnit(
     name="gnss_vel", predict=predict, prepare=prepare, max_rows=3, dof=3,
     schedule=_p.Schedule(by="table", needs_heading=True), order=60,
     config=("use_gnss_velocity", "gnss_lever_arm_b", "gnss_sigma_scale", "huber_alpha",
-            "reject_streak"),
+            "reject_streak", "gnss_sigma_floor_m"),
     description="GNSS antenna velocity w.r.t. the Earth, NED m/s",
     robust=True, recovery=("vel",))
 
