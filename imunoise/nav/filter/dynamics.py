@@ -195,43 +195,10 @@ def kf_update(P: np.ndarray, H: np.ndarray, r: np.ndarray, Rd: np.ndarray, m: in
     n = P.shape[0]
     for i in range(n):
         dx[i] = 0.0
-        for a in range(m):
-            s = 0.0
-            for j in range(n):
-                h = H[a, j]
-                if h != 0.0:
-                    s += P[i, j] * h
-            PHt[i, a] = s
-    for a in range(m):
-        for b in range(m):
-            s = 0.0
-            for j in range(n):
-                h = H[a, j]
-                if h != 0.0:
-                    s += h * PHt[j, b]
-            S[a, b] = s
-        S[a, a] += Rd[a]
-    # Cholesky S = L Lᵀ
-    for i in range(m):
-        for j in range(i + 1):
-            s = S[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            if i == j:
-                if not (s > 0.0):
-                    return math.nan, S_NUMERICAL
-                L[i, i] = math.sqrt(s)
-            else:
-                L[i, j] = s / L[j, j]
-    # NIS via y = L⁻¹ r
+    nis, ok = _innovation(P, H, r, Rd, m, PHt, S, L)
+    if not ok:
+        return math.nan, S_NUMERICAL
     y = np.empty(m)
-    nis = 0.0
-    for i in range(m):
-        s = r[i]
-        for k in range(i):
-            s -= L[i, k] * y[k]
-        y[i] = s / L[i, i]
-        nis += y[i] * y[i]
     if not (nis <= thr):
         return nis, S_REJECTED
     # K = PHt S⁻¹ (row by row: S kᵢ = PHtᵢ)
@@ -279,10 +246,11 @@ def kf_update(P: np.ndarray, H: np.ndarray, r: np.ndarray, Rd: np.ndarray, m: in
 
 
 @njit(cache=True)
-def innovation_nis(P: np.ndarray, H: np.ndarray, r: np.ndarray, Rd: np.ndarray, m: int,
-                   PHt: np.ndarray, S: np.ndarray, L: np.ndarray) -> float:  # pragma: no cover
-    """``NIS = rᵀ(HPHᵀ + R)⁻¹r`` of an innovation (m rows) without updating P (NaN: S not
-    positive definite). Work arrays as :func:`kf_update`."""
+def _innovation(P: np.ndarray, H: np.ndarray, r: np.ndarray, Rd: np.ndarray, m: int,
+                PHt: np.ndarray, S: np.ndarray, L: np.ndarray
+                ) -> tuple[float, bool]:  # pragma: no cover - compiled
+    """PHᵀ into ``PHt``, S = HPHᵀ + R into ``S``, its Cholesky factor into ``L``, and
+    ``(NIS = rᵀS⁻¹r, True)``; ``(NaN, False)`` when S is not positive definite."""
     n = P.shape[0]
     for i in range(n):
         for a in range(m):
@@ -308,7 +276,7 @@ def innovation_nis(P: np.ndarray, H: np.ndarray, r: np.ndarray, Rd: np.ndarray, 
                 s -= L[i, k] * L[j, k]
             if i == j:
                 if not (s > 0.0):
-                    return math.nan
+                    return math.nan, False
                 L[i, i] = math.sqrt(s)
             else:
                 L[i, j] = s / L[j, j]
@@ -320,7 +288,15 @@ def innovation_nis(P: np.ndarray, H: np.ndarray, r: np.ndarray, Rd: np.ndarray, 
             s -= L[i, k] * y[k]
         y[i] = s / L[i, i]
         nis += y[i] * y[i]
-    return nis
+    return nis, True
+
+
+@njit(cache=True)
+def innovation_nis(P: np.ndarray, H: np.ndarray, r: np.ndarray, Rd: np.ndarray, m: int,
+                   PHt: np.ndarray, S: np.ndarray, L: np.ndarray) -> float:  # pragma: no cover
+    """``NIS = rᵀ(HPHᵀ + R)⁻¹r`` of an innovation (m rows) without updating P (NaN: S not
+    positive definite). Work arrays as :func:`kf_update`."""
+    return _innovation(P, H, r, Rd, m, PHt, S, L)[0]
 
 
 @njit(cache=True)
