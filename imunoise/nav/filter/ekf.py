@@ -33,7 +33,7 @@ position NEES has a mean of ≈ 57 instead of 3; with the states, 3.1, inside th
 every epoch (``tests/integration/test_nav_gnss_error.py``).
 With ``gnss_error_tau_s = τ > 0`` the fix is modelled as ``z = p_antenna + e_g + v``: e_g
 (NED, m; states ``eg_n``, ``eg_e``, ``eg_d``) is a first-order Gauss-Markov process per axis,
-``ė_g = −e_g/τ + w`` (seed digest §1.5, form 2, eq. 114), with stationary variance
+``ė_g = −e_g/τ + w`` (first-order Gauss-Markov, Gelb 1974 ch. 3), with stationary variance
 ``gnss_error_fraction · σ²_fix``, and v is white with ``R = max(1 − fraction, 1e-4) · Σ_fix``
 (the floor keeps S positive definite for fraction = 1). σ_fix are the fix's own 1σ (ENU →
 NED): the stationary variance follows the most recent fix (the driving PSD

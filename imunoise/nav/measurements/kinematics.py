@@ -37,7 +37,7 @@ def body_point(C: np.ndarray, v: np.ndarray, w_eb: np.ndarray, r: np.ndarray,
                Jpsi: np.ndarray, JN: np.ndarray, Jw: np.ndarray) -> None:  # pragma: no cover
     """Velocity of the body point r w.r.t. the Earth in body axes and its Jacobian blocks.
 
-    ``w = C_bn v_n + ω_eb_b × r`` (eq. 43 of the notes before projection on u_W), with
+    ``w = C_bn v_n + ω_eb_b × r`` (the wheel-centre velocity before projection on u_W), with
     ``ω̂_eb = ω̂_ib − Ĉ_bn ω_ie(L̂)``. First-order error (module docstring conventions):
     ``δw = C_bn δv + (C_bn[v×] + [r×]C_bn[ω_ie×]) δψ + [r×]C_bn ∂ω_ie/∂N δN − [r×] δω_ib``:
     Jv = C_bn, Jpsi, JN (3,) (per metre of δN) and Jw = −[r×] (per rad/s of δω_ib).

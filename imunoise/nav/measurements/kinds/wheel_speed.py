@@ -1,4 +1,5 @@
-"""Measurement unit ``wheels``: the wheel speeds (eq. 43 of the notes), and the Ackermann angles.
+"""Measurement unit ``wheels``: the wheel speeds (wheel-centre velocity along its rolling
+direction, Groves 2013 §6.3), and the Ackermann angles.
 
 Model: ``v_W = u_Wᵀ(C_bn v_n + ω_eb_b × r_PW)/(1 + ε_W)`` per wheel used (lever arm r_PW from
 the IMU, rolling direction u_W, tyre-radius scale error ε_W when estimated). A sample is the
