@@ -80,7 +80,8 @@ def navigate(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     model = _model(args)
     cfg, initial, mounting, heights = _config(args)
-    imu = apply_mounting(io.read_imu(args.imu), mounting, cfg.body_frame)
+    if getattr(args, "smooth", False):
+        cfg = dataclasses.replace(cfg, smooth=True)
     gnss = apply_gnss_offset(io.read_gnss(args.gnss, heights=heights), mounting)
     assert gnss is not None  # a file was read
     wheels = io.read_wheels(args.wheels) if args.wheels else None
@@ -93,30 +94,54 @@ def navigate(args: argparse.Namespace) -> int:
                                 f"wheel(s) {', '.join(missing)}, which the file does not have "
                                 f"(it has {', '.join(have)}); set wheel_config in --config")
     t_read = time.perf_counter() - t0
-    t1 = time.perf_counter()
-    result = ekf.run(imu, model, cfg, gnss, wheels, initial)
-    t_run = time.perf_counter() - t1
-    t2 = time.perf_counter()
+    clock = _Clock()
+    imu_chunks = clock.wrap("read", (apply_mounting(c, mounting, cfg.body_frame)
+                                     for c in io.iter_imu(args.imu)), counter=True)
     comments = (f"inputs: {args.imu}, {args.gnss}" + (f", {args.wheels}" if args.wheels else "")
                 + f"; noise model: {(model.source or 'model').split(';')[0]}",
                 mounting.describe())
-    errors = evaluate.compare(result, truth) if truth is not None else None
-    path = io.write_trajectory(args.out, result, truth, comments=comments, errors=errors,
-                               heights=heights)
-    t_write = time.perf_counter() - t2
-    summary = evaluate.summarize(errors) if errors is not None else None
-    n_imu = int(imu.time.size)
+    writer = io.TrajectoryWriter(args.out, truth, comments=comments, heights=heights)
+    errors: list[Any] = []
+    result: Any = None
+    n_out, t_first = 0, math.nan
+    try:
+        for chunk in clock.wrap("filter", ekf.run_stream(imu_chunks, model, cfg, gnss, wheels,
+                                                          initial)):
+            t2 = time.perf_counter()
+            err = evaluate.compare(chunk, truth) if truth is not None else None
+            if err is not None:
+                errors.append(err)
+            writer.write(chunk, err)
+            if n_out == 0 and chunk.time.size:
+                t_first = float(chunk.time[0])
+            n_out += int(chunk.time.size)
+            result = chunk
+            clock.add("write", time.perf_counter() - t2)
+        t2 = time.perf_counter()
+        path = writer.close()
+        clock.add("write", time.perf_counter() - t2)
+    except BaseException:
+        writer.abort()
+        raise
+    assert result is not None
+    summary = (evaluate.summarize(evaluate.concat(errors)) if errors else None)
+    n_imu = clock.samples
+    t_run = clock.get("filter") - clock.get("read")
     doc: dict[str, Any] = {
         "out": str(path), "imu_epochs": n_imu,
-        "duration_s": float(imu.time[-1] - imu.time[0]),
+        "duration_s": clock.t_last - clock.t_first,
         "gnss_fixes": int(gnss.time.size),
         "wheel_samples": 0 if wheels is None else int(wheels.time.size),
         "config": cfg.to_dict(), "result": result.to_dict(),
-        "timing_s": {"read": t_read, "filter": t_run, "write": t_write},
+        "timing_s": {"read": t_read + clock.get("read"), "filter": t_run,
+                     "write": clock.get("write")},
         "epochs_per_s": n_imu / t_run if t_run > 0 else None,
         "errors": None if summary is None else summary.to_dict(),
         "mounting": mounting.to_dict(), "heights": heights.to_dict(),
     }
+    r = doc["result"]
+    r["n_epochs"], r["t0_s"] = n_out, t_first
+    r["valid_fraction"] = _valid_fraction(result)
     if args.json:
         print(json.dumps(doc, indent=2, allow_nan=False, default=_json_default))
     else:
@@ -130,6 +155,48 @@ def navigate(args: argparse.Namespace) -> int:
         if not allow:
             return EXIT_INCONSISTENT
     return 0
+
+
+def _valid_fraction(result: Any) -> float | None:
+    """The run's fraction of valid output epochs, from its note (the last chunk's counts)."""
+    for w in result.warnings:
+        if w.startswith("valid: "):
+            bad, _, rest = w[7:].partition(" of ")
+            return 1.0 - int(bad) / int(rest.split()[0])
+    return 1.0 if result.valid is not None else None
+
+
+class _Clock:
+    """Wall time spent inside generators (reading, filtering) and in the writing."""
+
+    def __init__(self) -> None:
+        self.spent: dict[str, float] = {}
+        self.samples = 0
+        self.t_first = math.nan
+        self.t_last = math.nan
+
+    def add(self, key: str, dt: float) -> None:
+        self.spent[key] = self.spent.get(key, 0.0) + dt
+
+    def get(self, key: str) -> float:
+        return self.spent.get(key, 0.0)
+
+    def wrap(self, key: str, it: Any, counter: bool = False) -> Any:
+        it = iter(it)
+        while True:
+            t0 = time.perf_counter()
+            try:
+                x = next(it)
+            except StopIteration:
+                self.add(key, time.perf_counter() - t0)
+                return
+            self.add(key, time.perf_counter() - t0)
+            if counter:
+                if self.samples == 0:
+                    self.t_first = float(x.time[0])
+                self.samples += int(x.time.size)
+                self.t_last = float(x.time[-1])
+            yield x
 
 
 def _json_default(o: Any) -> Any:
@@ -217,6 +284,9 @@ def add_parser(sub: Any) -> None:
                         "-0.125); overrides [mounting] imu_time_offset_s")
     p.add_argument("--gnss-time-offset", type=float, metavar="S",
                    help="added to the GNSS stamps: t_true = t_file + S")
+    p.add_argument("--smooth", action="store_true",
+                   help="post-process with a Rauch-Tung-Striebel smoother over the forward "
+                        "filter (the trajectory written is the smoothed one)")
     p.add_argument("--allow-inconsistent", action="store_true",
                    help="exit 0 even when the solution is inconsistent with its covariance "
                         "(default: exit status 3)")

@@ -23,6 +23,8 @@ wrong types and out-of-range values are errors naming the file and the field::
     body_frame = "flu"                   # "flu" | "frd": frame of the IMU axes and lever arms
     earth_rotation = true
     ramp = "error"                       # "error" | "ignore": noise-model ramp terms
+    smooth = false                       # Rauch-Tung-Striebel smoother (imunoise navigate --smooth)
+    smooth_node_s = 0.1                  # longest interval between smoother nodes
 
     gnss_lever_arm_m = [0.2, 0.0, 1.05]  # antenna from the IMU
     use_gnss_velocity = true
@@ -201,6 +203,8 @@ _KEYS: dict[str, tuple[str, str, float, str]] = {
     "consistency_window_s": ("consistency_window_s", "num", 1.0, ">0"),
     "consistency_nis_ratio": ("consistency_nis_ratio", "num", 1.0, ">0"),
     "sigma_pos_limit_m": ("sigma_pos_limit", "num", 1.0, ">0"),
+    "smooth": ("smooth", "bool", 1.0, ""),
+    "smooth_node_s": ("smooth_node_s", "num", 1.0, ">0"),
 }
 _GEOMETRY = ("wheel_lever_arms_m", "imu_from_front_axle_m")
 _TOP = (*_KEYS, *_GEOMETRY, "initial", "mounting", "heights", "gnss_sigma_floor")

@@ -34,7 +34,7 @@ from imunoise.errors import InputError
 from imunoise.geo import attitude, earth
 from imunoise.nav.inputs import _array
 
-__all__ = ["NOT_IN_TRUTH", "ErrorSummary", "TrajectoryErrors", "compare", "errors",
+__all__ = ["NOT_IN_TRUTH", "ErrorSummary", "TrajectoryErrors", "compare", "concat", "errors",
            "format_summary", "nees", "nees_band", "summarize"]
 
 #: What :func:`format_summary` prints for a quantity the truth file does not carry.
@@ -125,6 +125,20 @@ def compare(result: Any, truth: Any) -> TrajectoryErrors:
     return TrajectoryErrors(np.array(result.time), e["pos"], e["vel"], e["rpy"], e["att"],
                             n[0], n[1], n[2], np.array(result.heading_valid, dtype=bool),
                             has_v, has_a)
+
+
+def concat(parts: Any) -> TrajectoryErrors:
+    """One TrajectoryErrors of consecutive chunks' (e.g. of a streamed run, in time order)."""
+    parts = list(parts)
+    if not parts or not all(isinstance(p, TrajectoryErrors) for p in parts):
+        raise InputError("parts: expected one or more TrajectoryErrors")
+    if len(parts) == 1:
+        return parts[0]
+    names = ("time", "err_ned", "err_v_ned", "err_rpy", "err_psi", "nees_pos", "nees_vel",
+             "nees_att", "valid")
+    arrays = [np.concatenate([getattr(p, n) for p in parts]) for n in names]
+    return TrajectoryErrors(*arrays, has_velocity=parts[0].has_velocity,
+                            has_attitude=parts[0].has_attitude)
 
 
 def errors(result: Any, truth_lla: Any = None, truth_v_ned: Any = None,

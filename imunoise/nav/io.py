@@ -73,7 +73,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -84,11 +84,30 @@ from imunoise.errors import InputError
 from imunoise.geo import attitude, earth
 from imunoise.geo.geoid import Heights
 from imunoise.nav.inputs import Q_DEAD_RECKONING
-from imunoise.nav.table import Column, NavFileError, Table, header_names, read_table
+from imunoise.nav.table import (
+    Column,
+    NavFileError,
+    Table,
+    header_names,
+    iter_table,
+    read_table,
+)
 
-__all__ = ["TRAJ_COLUMNS", "TRAJ_ERROR_COLUMNS", "WHEEL_COLUMNS", "NavFileError", "TruthTable",
-           "read_gnss", "read_imu", "read_truth", "read_wheels", "wheels_present",
-           "write_trajectory"]
+__all__ = [
+    "TRAJ_COLUMNS",
+    "TRAJ_ERROR_COLUMNS",
+    "WHEEL_COLUMNS",
+    "NavFileError",
+    "TrajectoryWriter",
+    "TruthTable",
+    "iter_imu",
+    "read_gnss",
+    "read_imu",
+    "read_truth",
+    "read_wheels",
+    "wheels_present",
+    "write_trajectory",
+]
 
 _AX = ("x", "y", "z")
 _RATE_COLS = (*(f"gyro_{a}" for a in _AX), *(f"accel_{a}" for a in _AX))
@@ -136,6 +155,20 @@ def read_imu(path: str | os.PathLike[str], *, kind: str | None = None,
     """
     from imunoise.nav.filter.ekf import ImuInput
 
+    chans, cols, kind = _imu_columns(path, kind)
+    t = read_table(path, cols, unit_overrides=units)
+    if t.n_rows < 2:
+        raise NavFileError(f"{t.label}: {t.n_rows} IMU sample; at least 2 are needed")
+    gyro = np.column_stack([t.columns[n] for n in chans[:3]])
+    accel = np.column_stack([t.columns[n] for n in chans[3:]])
+    time = t.columns["time"]
+    _ro(time, gyro, accel)
+    return ImuInput(time, gyro, accel, kind=kind)
+
+
+def _imu_columns(path: str | os.PathLike[str],
+                 kind: str | None) -> tuple[tuple[str, ...], list[Column], str]:
+    """The channel names, the columns to read and the kind of an IMU file."""
     if kind not in (None, "rate", "increment"):
         raise InputError(f"kind: expected 'rate', 'increment' or None, got {kind!r}")
     if kind is None:
@@ -154,14 +187,37 @@ def read_imu(path: str | os.PathLike[str], *, kind: str | None = None,
     qty = ("rate", "accel") if kind == "rate" else ("angle", "speed")
     cols = [Column("time", "time"), *(Column(n, qty[0] if i < 3 else qty[1])
                                       for i, n in enumerate(chans))]
-    t = read_table(path, cols, unit_overrides=units)
-    if t.n_rows < 2:
-        raise NavFileError(f"{t.label}: {t.n_rows} IMU sample; at least 2 are needed")
-    gyro = np.column_stack([t.columns[n] for n in chans[:3]])
-    accel = np.column_stack([t.columns[n] for n in chans[3:]])
-    time = t.columns["time"]
-    _ro(time, gyro, accel)
-    return ImuInput(time, gyro, accel, kind=kind)
+    return chans, cols, kind
+
+
+def iter_imu(path: str | os.PathLike[str], *, kind: str | None = None,
+             units: Mapping[str, str] | None = None, rows: int = 65536) -> Iterator[Any]:
+    """:func:`read_imu` in chunks of about ``rows`` samples (bounded memory; every chunk an
+    :class:`~imunoise.nav.filter.ekf.ImuInput` of ≥ 2 samples, times increasing across
+    chunks), for :func:`imunoise.nav.filter.ekf.run_stream`. Same checks and messages as
+    :func:`read_imu`; the file is parsed block by block as the chunks are consumed."""
+    from imunoise.nav.filter.ekf import ImuInput
+
+    chans, cols, kind = _imu_columns(path, kind)
+    held: Any = None  # one chunk of look-ahead: a 1-sample tail is merged into it
+    n_all = 0
+    label = Path(os.fspath(path)).name
+    for t in iter_table(path, cols, unit_overrides=units, rows=max(int(rows), 2)):
+        time = t.columns["time"]
+        gyro = np.column_stack([t.columns[n] for n in chans[:3]])
+        accel = np.column_stack([t.columns[n] for n in chans[3:]])
+        n_all += time.size
+        if held is not None and (time.size < 2 or held[0].size < 2):
+            held = (np.concatenate([held[0], time]), np.concatenate([held[1], gyro]),
+                    np.concatenate([held[2], accel]))
+            continue
+        if held is not None:
+            yield ImuInput(*held, kind=kind)
+        held = (time, gyro, accel)
+    if n_all < 2:
+        raise NavFileError(f"{label}: {n_all} IMU sample; at least 2 are needed")
+    if held is not None:
+        yield ImuInput(*held, kind=kind)
 
 
 # ----------------------------------------------------------------------------------- GNSS
@@ -604,74 +660,133 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
     Path
         The written file.
     """
-    from imunoise.nav import evaluate
-    from imunoise.nav.filter.ekf import NavResult
-
-    if not isinstance(result, NavResult):
-        raise InputError(f"result: expected a NavResult, got {type(result).__name__}")
-    if truth is not None and not isinstance(truth, TruthTable):
-        raise InputError(f"truth: expected a TruthTable or None, got {type(truth).__name__}")
-    if origin_lla is not None:
-        o = np.asarray(origin_lla, dtype=np.float64)
-        if o.shape != (3,) or not np.all(np.isfinite(o)) or abs(o[0]) > 0.5 * math.pi:
-            raise InputError(f"origin_lla: expected [lat rad, lon rad, h m], got {origin_lla!r}")
-        what = "given origin"
-    elif truth is not None and truth.origin_lla is not None:
-        o, what = np.asarray(truth.origin_lla), f"frame-0 origin of {truth.source}"
-    else:
-        o, what = np.asarray(result.lla[0]), "first output position"
-    lla = np.asarray(result.lla)
-    enu = earth.lla_to_enu(lla[:, 0], lla[:, 1], lla[:, 2], o[0], o[1], o[2])
-    rpy = np.asarray(result.rpy)
-    msl = _height_datum(heights, "output")
-    h_out = lla[:, 2:3]
-    height_text = "ellipsoidal h (m)"
-    if msl is not None:
-        assert msl.geoid is not None
-        h_out = msl.geoid.to_msl(lla[:, 0], lla[:, 1], lla[:, 2])[:, None]
-        height_text = f"h = height above mean sea level H = h_ellipsoidal - N (m), geoid " \
-                      f"{msl.geoid.source}"
-    parts: list[np.ndarray] = [
-        np.asarray(result.time)[:, None], np.degrees(lla[:, :2]), h_out, enu,
-        np.asarray(result.v_ned), np.degrees(rpy), np.asarray(result.sigma_pos),
-        np.asarray(result.sigma_vel), np.degrees(_rpy_sigma(rpy, np.asarray(result.P_att))),
-        np.asarray(result.b_a), np.asarray(result.b_g),
-        np.asarray(result.heading_valid, dtype=np.float64)[:, None],
-        np.asarray(result.static, dtype=np.float64)[:, None],
-        np.asarray(result.valid if result.valid is not None else result.heading_valid,
-                   dtype=np.float64)[:, None]]
-    cols = list(TRAJ_COLUMNS)
-    if result.s_a is not None and result.s_g is not None:
-        parts += [np.asarray(result.s_a), np.asarray(result.s_g)]
-        cols += [f"s{s}_{a} [1]" for s in "ag" for a in _AX]
-    if result.wheel_scale is not None:
-        parts.append(np.asarray(result.wheel_scale))
-        cols += [f"{n} [1]" for n in result.wheel_scale_states]
-    if truth is not None:
-        err = errors if errors is not None else evaluate.compare(result, truth)
-        if not isinstance(err, evaluate.TrajectoryErrors) or err.time.shape != result.time.shape:
-            raise InputError("errors: expected the TrajectoryErrors of this result")
-        parts += [err.err_ned, err.err_v_ned, np.degrees(err.err_rpy), err.nees_pos[:, None],
-                  err.nees_vel[:, None], err.nees_att[:, None]]
-        cols += list(TRAJ_ERROR_COLUMNS)
-    data = np.ascontiguousarray(np.column_stack(parts), dtype=np.float64)
-    digits = [_ANGLE_DIGITS if c in ("lat [deg]", "lon [deg]") else _DIGITS for c in cols]
-    head = ["imunoise navigate trajectory of the IMU point",
-            "time (s): full float64 precision (shortest round-trip decimal)",
-            f"position WGS84 lat/lon (deg), {height_text}; e/n/u (m) in the ENU tangent frame "
-            f"at the {what} [{math.degrees(o[0]):.10f} deg, {math.degrees(o[1]):.10f} deg, "
-            f"{o[2]:.4f} m]",
-            "velocity NED (m/s); attitude FRD body w.r.t. NED, C_nb = Rz(yaw) Ry(pitch) "
-            "Rx(roll), yaw clockwise from North (deg)",
-            f"biases: estimated totals in the input body frame ({result.body_frame}); "
-            f"layout {result.layout}; nan: undefined (e.g. NEES before the heading is known)",
-            *comments]
-    p = Path(path)
-    tmp = p.with_name(p.name + ".part")
+    w = TrajectoryWriter(path, truth, origin_lla=origin_lla, comments=comments,
+                         heights=heights)
     try:
-        with open(tmp, "wb") as fh:
-            fh.write("".join(f"# {c}\n" for c in head).encode("utf-8"))
-            fh.write((",".join(cols) + "\n").encode("utf-8"))
+        w.write(result, errors)
+    except BaseException:
+        w.abort()
+        raise
+    return w.close()
+
+
+class TrajectoryWriter:
+    """``traj.csv`` written chunk by chunk (:func:`write_trajectory`'s format and checks):
+    :meth:`write` each :class:`~imunoise.nav.filter.ekf.NavResult` chunk in time order (the
+    header follows from the first one), then :meth:`close` (renames ``path + ".part"`` to
+    ``path``) or :meth:`abort` (removes it). Memory: one chunk at a time."""
+
+    def __init__(self, path: str | os.PathLike[str], truth: TruthTable | None = None, *,
+                 origin_lla: Any = None, comments: tuple[str, ...] = (),
+                 heights: Heights | None = None) -> None:
+        if truth is not None and not isinstance(truth, TruthTable):
+            raise InputError(f"truth: expected a TruthTable or None, got "
+                             f"{type(truth).__name__}")
+        self.origin: np.ndarray | None = None
+        self.what = ""
+        if origin_lla is not None:
+            o = np.asarray(origin_lla, dtype=np.float64)
+            if o.shape != (3,) or not np.all(np.isfinite(o)) or abs(o[0]) > 0.5 * math.pi:
+                raise InputError(f"origin_lla: expected [lat rad, lon rad, h m], got "
+                                 f"{origin_lla!r}")
+            self.origin, self.what = o, "given origin"
+        elif truth is not None and truth.origin_lla is not None:
+            self.origin = np.asarray(truth.origin_lla)
+            self.what = f"frame-0 origin of {truth.source}"
+        self.truth = truth
+        self.comments = comments
+        self.msl = _height_datum(heights, "output")
+        self.path = Path(path)
+        self.tmp = self.path.with_name(self.path.name + ".part")
+        self._fh: Any = None
+        self._cols: list[str] | None = None
+
+    def _open(self, result: Any) -> None:
+        if self.origin is None:
+            self.origin, self.what = np.asarray(result.lla[0]), "first output position"
+        o = self.origin
+        height_text = "ellipsoidal h (m)"
+        if self.msl is not None:
+            assert self.msl.geoid is not None
+            height_text = (f"h = height above mean sea level H = h_ellipsoidal - N (m), geoid "
+                           f"{self.msl.geoid.source}")
+        cols = list(TRAJ_COLUMNS)
+        if result.s_a is not None and result.s_g is not None:
+            cols += [f"s{s}_{a} [1]" for s in "ag" for a in _AX]
+        if result.wheel_scale is not None:
+            cols += [f"{n} [1]" for n in result.wheel_scale_states]
+        if self.truth is not None:
+            cols += list(TRAJ_ERROR_COLUMNS)
+        self._cols = cols
+        self._digits = [_ANGLE_DIGITS if c in ("lat [deg]", "lon [deg]") else _DIGITS
+                        for c in cols]
+        head = ["imunoise navigate trajectory of the IMU point",
+                "time (s): full float64 precision (shortest round-trip decimal)",
+                f"position WGS84 lat/lon (deg), {height_text}; e/n/u (m) in the ENU tangent "
+                f"frame at the {self.what} [{math.degrees(o[0]):.10f} deg, "
+                f"{math.degrees(o[1]):.10f} deg, {o[2]:.4f} m]",
+                "velocity NED (m/s); attitude FRD body w.r.t. NED, C_nb = Rz(yaw) Ry(pitch) "
+                "Rx(roll), yaw clockwise from North (deg)",
+                f"biases: estimated totals in the input body frame ({result.body_frame}); "
+                f"layout {result.layout}; nan: undefined (e.g. NEES before the heading is "
+                f"known)",
+                *self.comments]
+        try:
+            self._fh = open(self.tmp, "wb")  # closed in close() / abort()
+            self._fh.write("".join(f"# {c}\n" for c in head).encode("utf-8"))
+            self._fh.write((",".join(cols) + "\n").encode("utf-8"))
+        except OSError as exc:
+            self.abort()
+            raise InputError(f"{self.path}: cannot write the trajectory ({exc})") from None
+
+    def write(self, result: Any, errors: Any = None) -> None:
+        """Append the rows of ``result`` (a NavResult chunk); ``errors``: its
+        :func:`imunoise.nav.evaluate.compare` with the truth (computed when not given)."""
+        from imunoise.nav import evaluate
+        from imunoise.nav.filter.ekf import NavResult
+
+        if not isinstance(result, NavResult):
+            raise InputError(f"result: expected a NavResult, got {type(result).__name__}")
+        if result.time.size == 0:
+            return
+        if self._fh is None:
+            self._open(result)
+        assert self.origin is not None and self._cols is not None
+        o = self.origin
+        lla = np.asarray(result.lla)
+        enu = earth.lla_to_enu(lla[:, 0], lla[:, 1], lla[:, 2], o[0], o[1], o[2])
+        rpy = np.asarray(result.rpy)
+        h_out = lla[:, 2:3]
+        if self.msl is not None:
+            assert self.msl.geoid is not None
+            h_out = self.msl.geoid.to_msl(lla[:, 0], lla[:, 1], lla[:, 2])[:, None]
+        parts: list[np.ndarray] = [
+            np.asarray(result.time)[:, None], np.degrees(lla[:, :2]), h_out, enu,
+            np.asarray(result.v_ned), np.degrees(rpy), np.asarray(result.sigma_pos),
+            np.asarray(result.sigma_vel),
+            np.degrees(_rpy_sigma(rpy, np.asarray(result.P_att))),
+            np.asarray(result.b_a), np.asarray(result.b_g),
+            np.asarray(result.heading_valid, dtype=np.float64)[:, None],
+            np.asarray(result.static, dtype=np.float64)[:, None],
+            np.asarray(result.valid if result.valid is not None else result.heading_valid,
+                       dtype=np.float64)[:, None]]
+        if result.s_a is not None and result.s_g is not None:
+            parts += [np.asarray(result.s_a), np.asarray(result.s_g)]
+        if result.wheel_scale is not None:
+            parts.append(np.asarray(result.wheel_scale))
+        if self.truth is not None:
+            err = errors if errors is not None else evaluate.compare(result, self.truth)
+            if (not isinstance(err, evaluate.TrajectoryErrors)
+                    or err.time.shape != result.time.shape):
+                raise InputError("errors: expected the TrajectoryErrors of this result")
+            parts += [err.err_ned, err.err_v_ned, np.degrees(err.err_rpy),
+                      err.nees_pos[:, None], err.nees_vel[:, None], err.nees_att[:, None]]
+        data = np.ascontiguousarray(np.column_stack(parts), dtype=np.float64)
+        if data.shape[1] != len(self._cols):
+            raise InputError(f"result: {data.shape[1]} columns, the file has "
+                             f"{len(self._cols)} (chunks of different runs?)")
+        digits = self._digits
+        try:
             # runs of rows with / without NaN (NEES before the heading is known): the fast
             # compiled formatter for finite rows, Python formatting for the others
             bad = ~np.all(np.isfinite(data), axis=1)
@@ -680,15 +795,33 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
             for a, b in itertools.pairwise(cuts):
                 for i in range(a, b, 65536):
                     block = data[i:min(b, i + 65536)]
-                    fh.write(_format_rows(block, digits, bool(bad[a])))
-        os.replace(tmp, p)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise InputError(f"{p}: cannot write the trajectory ({exc})") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return p
+                    self._fh.write(_format_rows(block, digits, bool(bad[a])))
+        except OSError as exc:
+            self.abort()
+            raise InputError(f"{self.path}: cannot write the trajectory ({exc})") from None
+
+    def close(self) -> Path:
+        """Finish the file (rename it into place); returns its path."""
+        if self._fh is None:
+            raise InputError(f"{self.path}: no output epoch was written")
+        try:
+            self._fh.close()
+            os.replace(self.tmp, self.path)
+        except OSError as exc:
+            self.abort()
+            raise InputError(f"{self.path}: cannot write the trajectory ({exc})") from None
+        self._fh = None
+        return self.path
+
+    def abort(self) -> None:
+        """Drop the partial file."""
+        if self._fh is not None:
+            try:
+                self._fh.close()
+            except OSError:
+                pass
+            self._fh = None
+        self.tmp.unlink(missing_ok=True)
 
 
 def _format_rows(block: np.ndarray, digits: list[int], has_nan: bool) -> bytes:

@@ -12,9 +12,10 @@ physical line of the file (comments and blanks included).
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -23,7 +24,8 @@ from imunoise.recording import text as _textio
 from imunoise.recording.units import parse_unit
 from imunoise.specs import units
 
-__all__ = ["QUANTITIES", "Column", "NavFileError", "Table", "header_names", "read_table"]
+__all__ = ["QUANTITIES", "Column", "NavFileError", "Table", "header_names", "iter_table",
+           "read_table"]
 
 
 class NavFileError(RecordingError):
@@ -171,8 +173,10 @@ def read_table(path: str | os.PathLike[str], columns: Sequence[Column], *,
         raise NavFileError(str(exc)) from None
 
 
-def _read_table(p: Path, columns: Sequence[Column], unit_overrides: Mapping[str, str] | None,
-                time_column: str) -> Table:
+def _open(p: Path, columns: Sequence[Column], unit_overrides: Mapping[str, str] | None
+          ) -> tuple[Any, list[str], list[tuple[Column, int, str, float]]]:
+    """Open ``p``, check its header against ``columns``: (reader, names, found columns with
+    their file index, unit and SI factor). The reader is closed on an error."""
     label = p.name
     reader = _textio.open_source(p, label)
     try:
@@ -213,13 +217,32 @@ def _read_table(p: Path, columns: Sequence[Column], unit_overrides: Mapping[str,
             except InputError as exc:
                 raise NavFileError(f"{hdr}, column {names[j]!r}: {exc}") from None
             found.append((c, j, unit, factor))
+    except BaseException:
+        reader.close()
+        raise
+    return reader, names, found
+
+
+def _read_table(p: Path, columns: Sequence[Column], unit_overrides: Mapping[str, str] | None,
+                time_column: str) -> Table:
+    label = p.name
+    reader, names, found = _open(p, columns, unit_overrides)
+    try:
         cols = [j for _, j, _, _ in found]
         _, values, _, line_of = reader.read(cols, None, lambda j: names[j], split_first=False)
     finally:
         reader.close()
-    n = values.shape[0]
-    if n == 0:
+    if values.shape[0] == 0:
         raise NavFileError(f"{label}: no data rows")
+    return _to_si(label, names, found, values, line_of, time_column, None)
+
+
+def _to_si(label: str, names: list[str], found: list[tuple[Column, int, str, float]],
+           values: np.ndarray, line_of: Callable[[int], int], time_column: str,
+           prev: tuple[float, int] | None) -> Table:
+    """The Table of parsed rows: finite values in SI, strictly increasing time (also after
+    ``prev``: the time and line of the previous block's last row)."""
+    n = values.shape[0]
     out: dict[str, np.ndarray] = {}
     used_units: dict[str, str] = {}
     tbl = Table(label, out, used_units, tuple(names), n, line_of)
@@ -234,6 +257,10 @@ def _read_table(p: Path, columns: Sequence[Column], unit_overrides: Mapping[str,
         out[c.name] = v
         used_units[c.name] = unit
     t = out.get(time_column)
+    if t is not None and prev is not None and n and not t[0] > prev[0]:
+        raise tbl.fail(0, time_column, f"time {float(t[0]):.10g} s is not after the previous "
+                       f"row's {prev[0]:.10g} s ({label} line {prev[1]}); times must increase "
+                       f"strictly")
     if t is not None and n > 1:
         dt = np.diff(t)
         bad = np.flatnonzero(~(dt > 0.0))
@@ -244,3 +271,65 @@ def _read_table(p: Path, columns: Sequence[Column], unit_overrides: Mapping[str,
                            f"times must increase strictly ({bad.size} such row(s))")
     return tbl
 
+
+def iter_table(path: str | os.PathLike[str], columns: Sequence[Column], *,
+               unit_overrides: Mapping[str, str] | None = None, time_column: str = "time",
+               rows: int = 65536) -> Iterator[Table]:
+    """:func:`read_table` block by block, in bounded memory: Tables of about ``rows`` rows
+    (at least 1; the file is parsed in blocks of ``CHUNK_BYTES`` of text), with the same
+    checks and messages (line numbers of the file; time increasing across blocks too).
+    ``.npy``/``.npz`` files are read whole (one Table)."""
+    p = Path(os.fspath(path))
+    label = p.name
+    try:
+        reader, names, found = _open(p, columns, unit_overrides)
+    except NavFileError:
+        raise
+    except RecordingError as exc:
+        raise NavFileError(str(exc)) from None
+    tab = getattr(reader, "_table", None)
+    if tab is None:
+        reader.close()
+        yield read_table(p, columns, unit_overrides=unit_overrides, time_column=time_column)
+        return
+    cols = [j for _, j, _, _ in found]
+    prev: tuple[float, int] | None = None
+    pend: list[np.ndarray] = []
+    lmap = _textio.LineMap()
+    n_all = 0
+
+    def emit() -> Table:
+        nonlocal pend, lmap, prev
+        vals = pend[0] if len(pend) == 1 else np.concatenate(pend)
+        tbl = _to_si(label, names, found, vals, lmap.line, time_column, prev)
+        if time_column in tbl.columns:
+            prev = (float(tbl.columns[time_column][-1]), tbl.line_of(tbl.n_rows - 1))
+        pend, lmap = [], _textio.LineMap()
+        return tbl
+
+    try:
+        for block, line_rows in tab.iter_blocks(cols, None, lambda j: names[j]):
+            v = block.values
+            start = 0
+            while start < v.shape[0]:  # cut big blocks into ~rows pieces
+                have = sum(x.shape[0] for x in pend)
+                take = min(v.shape[0] - start, max(rows - have, 1))
+                piece = v[start:start + take]
+                lines = (line_rows + start if isinstance(line_rows, int)
+                         else line_rows[start:start + take])
+                pend.append(piece)
+                lmap.add(lines, piece.shape[0])
+                n_all += piece.shape[0]
+                start += take
+                if have + take >= rows:
+                    yield emit()
+        if pend:
+            yield emit()
+    except RecordingError as exc:
+        if isinstance(exc, NavFileError):
+            raise
+        raise NavFileError(str(exc)) from None
+    finally:
+        reader.close()
+    if n_all == 0:
+        raise NavFileError(f"{label}: no data rows")

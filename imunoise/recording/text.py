@@ -325,13 +325,25 @@ class TextTable:
         exact : ndarray of int64, shape (N,), or None
         lines : LineMap
         """
+        blocks: list[_Block] = []
+        line_map = LineMap()
+        for block, rows in self.iter_blocks(usecols, exact_col, colname):
+            blocks.append(block)
+            line_map.add(rows, block.values.shape[0])
+        exact = self._join_exact(blocks, exact_col)
+        first, values = _assemble([b.values for b in blocks], len(list(usecols)), split_first)
+        return first, values, exact, line_map
+
+    def iter_blocks(self, usecols: Sequence[int], exact_col: int | None,
+                    colname: Callable[[int], str]) -> Iterator[tuple[_Block, int | np.ndarray]]:
+        """The data rows block by block (about :data:`CHUNK_BYTES` of text each): the parsed
+        block (columns ``usecols``) and its rows' 1-based line numbers (the first one, for
+        consecutive lines, else one per row). Closes the file at the end."""
         cols = list(usecols)
         everything = cols == list(range(self.n_columns))
         use_sub = self.delimiter is not None and not everything
         kw: dict[str, object] = {"delimiter": self.delimiter, "comments": "#", "ndmin": 2,
                                  "quotechar": '"' if self.delimiter else None}
-        blocks: list[_Block] = []
-        line_map = LineMap()
         line = self._first_line
         for chunk in self._chunks():
             n_newlines = chunk.count(b"\n")
@@ -354,13 +366,9 @@ class TextTable:
             elif exact_col is not None and block.values.size:
                 if np.max(np.abs(block.values[:, exact_col])) >= _EXACT_INT_LIMIT:
                     block.exact = self._exact(chunk, cols[exact_col], kw)
-            blocks.append(block)
-            line_map.add(rows, block.values.shape[0])
+            yield block, rows
             line += n_newlines
         self.close()
-        exact = self._join_exact(blocks, exact_col)
-        first, values = _assemble([b.values for b in blocks], len(cols), split_first)
-        return first, values, exact, line_map
 
     @staticmethod
     def _join_exact(blocks: list[_Block], exact_col: int | None) -> np.ndarray | None:

@@ -44,6 +44,7 @@ from imunoise.nav.measurements.layout import StateLayout
 from imunoise.noise.models import NoiseModel
 
 __all__ = ["GNSS_WHITE_FLOOR", "MOTION_HEADING_MARGIN", "MOTION_TILT_MARGIN", "Init",
+           "StaticDetector",
            "initialize", "motion_align", "reference_fix", "sensor_p0", "static_flags",
            "window_moving"]
 
@@ -63,51 +64,102 @@ REVERSE_ACCEL_MIN = 0.2
 def static_flags(t: np.ndarray, dth: np.ndarray, dv: np.ndarray, dts: np.ndarray,
                  wheels: Any, lay: StateLayout, threshold: float, window: float,
                  alpha: float) -> tuple[np.ndarray, str]:
-    """Static flag (N,) int8 at every IMU epoch and the detector used ("wheels" or "imu").
+    """Static flag (N,) int8 at every IMU epoch and the detector used ("wheels" or "imu"):
+    :class:`StaticDetector` over the whole record (rate: 1 / median interval)."""
+    det = StaticDetector(wheels, lay, threshold, window, alpha, 1.0 / float(np.median(dts)))
+    return det(t, dth, dv, dts), det.kind
+
+
+class StaticDetector:
+    """The static detector, fed chunk by chunk (the flags do not depend on the chunking).
 
     Wheels: every finite reading below ``threshold`` in the samples whose intervals meet
     (t − window, t], in the sample whose interval contains t and in the next one (a look-ahead
     of at most two wheel intervals, so that the start of a motion is not declared static
     while tick counters still read 0). IMU: over the last W = window·rate samples every
     channel's sample variance ≤ σ_d² χ²_{W−1}(1 − alpha)/(W − 1), σ_d² = N²/τ_s (white PSD of
-    the model).
+    the model); the running sums are carried from chunk to chunk (the same float64 sums as
+    over the whole record).
+
+    Parameters
+    ----------
+    wheels : WheelInput or None
+    lay : StateLayout
+        For the white-noise PSDs ``qg``, ``qa``.
+    threshold : float
+        Static speed threshold, m/s.
+    window : float
+        Window length, s.
+    alpha : float
+        False-alarm level of the variance test.
+    rate : float
+        Nominal IMU rate, Hz.
     """
-    n = t.size
-    if wheels is not None:
-        spd = np.asarray(wheels.speed)
-        cols = [j for j in range(4) if not np.all(np.isnan(spd[:, j]))]
-        if cols:
-            s = spd[:, cols]
-            moving = np.any(~(np.abs(s) < threshold), axis=1)  # NaN counts as moving
-            cm = np.concatenate([[0], np.cumsum(moving)])
-            wt = np.asarray(wheels.time)
-            start = np.concatenate([[wt[0] - (wt[1] - wt[0]) if wt.size > 1 else -np.inf],
-                                    wt[:-1]])
+
+    def __init__(self, wheels: Any, lay: StateLayout, threshold: float, window: float,
+                 alpha: float, rate: float) -> None:
+        self.kind = "imu"
+        self._wheel: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.window = float(window)
+        if wheels is not None:
+            spd = np.asarray(wheels.speed)
+            cols = [j for j in range(4) if not np.all(np.isnan(spd[:, j]))]
+            if cols:
+                moving = np.any(~(np.abs(spd[:, cols]) < threshold), axis=1)  # NaN: moving
+                cm = np.concatenate([[0], np.cumsum(moving)])
+                wt = np.asarray(wheels.time)
+                start = np.concatenate([[wt[0] - (wt[1] - wt[0]) if wt.size > 1 else -np.inf],
+                                        wt[:-1]])
+                self._wheel = (cm, wt, start)
+                self.kind = "wheels"
+        self.w = max(2, round(window * rate))
+        self.var_d = np.concatenate([lay.qg, lay.qa]) * rate
+        self.off = bool(np.any(self.var_d <= 0.0))
+        self.lim = self.var_d * float(chi2.ppf(1.0 - alpha, self.w - 1)) / (self.w - 1)
+        self._x0: np.ndarray | None = None
+        self._c1 = np.zeros((1, 6))  # the last ≤ w prefix sums (the first one is 0)
+        self._c2 = np.zeros((1, 6))
+
+    def __call__(self, t: np.ndarray, dth: np.ndarray, dv: np.ndarray,
+                 dts: np.ndarray) -> np.ndarray:
+        """Flags (N,) int8 of the next chunk (times ``t``, increments, intervals ``dts``)."""
+        n = t.size
+        if self._wheel is not None:
+            cm, wt, start = self._wheel
             # samples whose interval (start, t_j] meets (t − window, t], the one covering t
             # and the next one (a look-ahead of at most two wheel intervals: with tick
             # counters the first interval of a pull-away often holds no tick yet)
-            lo = np.searchsorted(wt, t - window, side="right")
+            lo = np.searchsorted(wt, t - self.window, side="right")
             hi = np.searchsorted(start, t, side="left") + 1
             covered = hi <= wt.size
             hi = np.minimum(hi, wt.size)
             ok = covered & (hi > lo) & (cm[hi] - cm[lo] == 0)
-            return ok.astype(np.int8), "wheels"
-    rate = 1.0 / float(np.median(dts))
-    w = max(2, round(window * rate))
-    flags = np.zeros(n, dtype=np.int8)
-    var_d = np.concatenate([lay.qg, lay.qa]) * rate
-    if n < w or np.any(var_d <= 0.0):
-        return flags, "imu"
-    x = np.column_stack([dth / dts[:, None], dv / dts[:, None]])
-    x = x - x[0]
-    c1 = np.concatenate([np.zeros((1, 6)), np.cumsum(x, axis=0)])
-    c2 = np.concatenate([np.zeros((1, 6)), np.cumsum(x * x, axis=0)])
-    s1 = c1[w:] - c1[:-w]
-    s2 = c2[w:] - c2[:-w]
-    var = (s2 - s1 * s1 / w) / (w - 1)
-    lim = var_d * float(chi2.ppf(1.0 - alpha, w - 1)) / (w - 1)
-    flags[w - 1:] = np.all(var <= lim, axis=1)
-    return flags, "imu"
+            return ok.astype(np.int8)
+        flags = np.zeros(n, dtype=np.int8)
+        if self.off or n == 0:
+            return flags
+        w = self.w
+        x = np.column_stack([dth / dts[:, None], dv / dts[:, None]])
+        if self._x0 is None:
+            self._x0 = x[0].copy()
+        x = x - self._x0
+        m = self._c1.shape[0]  # carried prefix sums (ending with the previous sample's)
+        c1 = np.cumsum(np.concatenate([self._c1[-1:], x]), axis=0)
+        c2 = np.cumsum(np.concatenate([self._c2[-1:], x * x]), axis=0)
+        c1 = np.concatenate([self._c1[:-1], c1])
+        c2 = np.concatenate([self._c2[:-1], c2])
+        # c1[i] is the prefix sum over the first (total − len(c1) + i) samples; window ends
+        # at chunk sample j ↔ c1 index m + j; the window starts w samples earlier
+        j0 = max(0, w - m)
+        if j0 < n:
+            e = np.arange(m + j0, m + n)
+            s1 = c1[e] - c1[e - w]
+            s2 = c2[e] - c2[e - w]
+            var = (s2 - s1 * s1 / w) / (w - 1)
+            flags[j0:] = np.all(var <= self.lim, axis=1)
+        self._c1 = c1[-w:]
+        self._c2 = c2[-w:]
+        return flags
 
 
 def sensor_p0(lay: StateLayout) -> tuple[np.ndarray, list[str]]:

@@ -207,8 +207,7 @@ after a one-off compilation of ≈ 30-60 s (cached on disk). The three GNSS erro
 from __future__ import annotations
 
 import dataclasses
-import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -216,11 +215,7 @@ import numpy as np
 
 from imunoise.constants import DEG
 from imunoise.errors import InputError
-from imunoise.geo import attitude, earth
-from imunoise.nav.filter import align as _align
-from imunoise.nav.filter import loop as _filter
-from imunoise.nav.filter.dynamics import gate_thresholds
-from imunoise.nav.filter.result import KINDS, MeasurementStats, NavResult, build_result, nees
+from imunoise.nav.filter.result import KINDS, MeasurementStats, NavResult, nees
 from imunoise.nav.inputs import (
     GnssInput,
     GnssSigmaFloor,
@@ -233,15 +228,11 @@ from imunoise.nav.inputs import (
     _vec_tuple,
     sigma_floor,
 )
-from imunoise.nav.measurements import protocol as _p
-from imunoise.nav.measurements import registry
 from imunoise.nav.measurements.kinds.gnss_position import HEADING_RESET_MARGIN
 from imunoise.nav.measurements.kinds.wheel_speed import STEER_SPEED_MIN, WHEEL_CONFIGS
 from imunoise.nav.measurements.layout import (
     WHEEL_NAMES,
     WHEEL_SCALE_MODES,
-    pack_layout,
-    state_layout,
 )
 from imunoise.noise.models import NoiseModel
 from imunoise.serialize import jsonable
@@ -360,6 +351,13 @@ class NavConfig:
         this multiple of its χ²_m median (> 1; default 10).
     sigma_pos_limit : float
         Horizontal position 1σ, m, above which an epoch is flagged invalid (default 100).
+    smooth : bool
+        Post-process with the Rauch-Tung-Striebel smoother (:mod:`imunoise.nav.filter.smoother`):
+        :func:`run` returns, and :func:`run_stream` yields, the smoothed trajectory (the
+        verdict and validity flags stay those of the forward filter). Default False.
+    smooth_node_s : float
+        Longest interval between the smoother's nodes, s (every update is a node; default
+        0.1): the smoothed correction is interpolated linearly between nodes.
     gnss_sigma_floor_m : GnssSigmaFloor or mapping
         Lower bounds of the GNSS fix σ per fix quality (``GnssInput.quality``, RTKLIB ``Q``):
         ``σ = max(σ_reported · gnss_sigma_scale, floor[quality])`` per axis (horizontal for
@@ -411,6 +409,8 @@ class NavConfig:
     consistency_nis_ratio: float = 10.0
     sigma_pos_limit: float = 100.0
     gnss_sigma_floor_m: Any = dataclasses.field(default_factory=GnssSigmaFloor)
+    smooth: bool = False
+    smooth_node_s: float = 0.1
 
     def __post_init__(self) -> None:
         p = "NavConfig."
@@ -427,7 +427,7 @@ class NavConfig:
                 open_hi=True)
         object.__setattr__(self, "gnss_lever_arm_b",
                            _vec_tuple(p + "gnss_lever_arm_b", self.gnss_lever_arm_b))
-        for name in ("use_gnss_velocity", "nhc", "zupt", "earth_rotation"):
+        for name in ("use_gnss_velocity", "nhc", "zupt", "earth_rotation", "smooth"):
             _bool(p + name, getattr(self, name))
         if self.wheel_lever_arms_b is not None:
             a = _array(p + "wheel_lever_arms_b", self.wheel_lever_arms_b, (4, 3))
@@ -484,7 +484,8 @@ class NavConfig:
             raise InputError(f"{p}huber_alpha: expected 0 (off) or a value > gating_alpha "
                              f"({self.gating_alpha:g}: the Huber point lies inside the gate), "
                              f"got {ha!r}")
-        for name in ("gnss_sigma_scale", "consistency_window_s", "sigma_pos_limit"):
+        for name in ("gnss_sigma_scale", "consistency_window_s", "sigma_pos_limit",
+                     "smooth_node_s"):
             _number(p + name, getattr(self, name), lo=0.0, open_lo=True)
         _number(p + "consistency_nis_ratio", self.consistency_nis_ratio, lo=1.0, open_lo=True)
         object.__setattr__(self, "gnss_sigma_floor_m",
@@ -504,65 +505,19 @@ class NavConfig:
 # --------------------------------------------------------------------------- run
 
 
-def _wheel_arrays(wheels: WheelInput | None, cfg: NavConfig) -> tuple[np.ndarray, ...]:
-    used = cfg.wheels_used
-    if wheels is None:
-        if used:
-            raise InputError(f"wheels: wheel_config={cfg.wheel_config!r} needs wheel speeds")
-        z = np.zeros(0)
-        return z, z, np.zeros((0, 4)), z, np.zeros(4, dtype=np.int64)
-    spd = np.asarray(wheels.speed)
-    mask = np.zeros(4, dtype=np.int64)
-    for w in used:
-        j = WHEEL_NAMES.index(w)
-        col = spd[:, j]
-        if np.all(np.isnan(col)):
-            raise InputError(f"wheels.speed: wheel {w} (column {j}) is not measured but "
-                             f"wheel_config={cfg.wheel_config!r} uses it")
-        if np.any(np.isnan(col)):
-            raise InputError(f"wheels.speed: wheel {w} (column {j}) has NaN values at rows "
-                             f"{np.flatnonzero(np.isnan(col))[:5].tolist()}")
-        mask[j] = 1
-    if cfg.wheel_config == "four_steer" and wheels.steer is None:
-        raise InputError("wheels.steer: wheel_config='four_steer' needs the steering angle")
-    wt = np.asarray(wheels.time)
-    wdt = np.diff(wt, prepend=wt[0] - (wt[1] - wt[0]) if wt.size > 1 else wt[0] - 1.0)
-    steer = np.zeros(wt.size) if wheels.steer is None else np.asarray(wheels.steer)
-    return wt, wdt, np.nan_to_num(spd), steer, mask
-
-
-def _geometry(cfg: NavConfig, Tb: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """Wheel lever arms (4, 3) and the NHC point (3,) in FRD, wheelbase and track (m)."""
-    if cfg.wheel_lever_arms_b is None:
-        arms = np.zeros((4, 3))
-        nhc = np.zeros(3) if cfg.nhc_lever_arm_b is None else Tb @ np.array(cfg.nhc_lever_arm_b)
-        wb = 1.0 if cfg.wheelbase is None else float(cfg.wheelbase)
-        tr = 1.0 if cfg.track is None else float(cfg.track)
-        return arms, nhc, wb, tr
-    arms = np.array(cfg.wheel_lever_arms_b) @ Tb.T
-    nhc = (0.5 * (arms[2] + arms[3]) if cfg.nhc_lever_arm_b is None
-           else Tb @ np.array(cfg.nhc_lever_arm_b))
-    wb = (float(cfg.wheelbase) if cfg.wheelbase is not None
-          else 0.5 * float(arms[0, 0] + arms[1, 0] - arms[2, 0] - arms[3, 0]))
-    tr = (float(cfg.track) if cfg.track is not None
-          else 0.5 * float(abs(arms[0, 1] - arms[1, 1]) + abs(arms[2, 1] - arms[3, 1])))
-    if not (wb > 0.0 and tr > 0.0):
-        raise InputError(f"NavConfig.wheel_lever_arms_b: front wheels must be ahead of the rear "
-                         f"ones and left/right apart (wheelbase {wb:g} m, track {tr:g} m)")
-    return arms, nhc, wb, tr
-
-
-def _course_velocity(g_t: np.ndarray, g_lla: np.ndarray,
-                     g_var: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """NED velocity (M, 3) and its variance from central differences of the fixes."""
-    ned = earth.lla_to_ned(g_lla[:, 0], g_lla[:, 1], g_lla[:, 2], g_lla[0, 0], g_lla[0, 1],
-                           g_lla[0, 2])
-    v = np.zeros_like(ned)
-    var = np.full_like(ned, 1e6)
-    dt = g_t[2:] - g_t[:-2]
-    v[1:-1] = (ned[2:] - ned[:-2]) / dt[:, None]
-    var[1:-1] = (g_var[2:] + g_var[:-2]) / dt[:, None] ** 2
-    return np.ascontiguousarray(v), np.ascontiguousarray(var)
+def _check_inputs(noise_model: Any, cfg: Any, gnss: Any, wheels: Any, initial: Any) -> None:
+    required: list[tuple[str, object, type]] = [
+        ("noise_model", noise_model, NoiseModel), ("config", cfg, NavConfig)]
+    for name, obj, typ in required:
+        if not isinstance(obj, typ):
+            raise InputError(f"{name}: expected {typ.__name__}, got {type(obj).__name__}")
+    optional: list[tuple[str, object, type]] = [
+        ("gnss", gnss, GnssInput), ("wheels", wheels, WheelInput),
+        ("initial", initial, InitialState)]
+    for name, obj, typ in optional:
+        if obj is not None and not isinstance(obj, typ):
+            raise InputError(f"{name}: expected {typ.__name__} or None, got "
+                             f"{type(obj).__name__}")
 
 
 def run(imu: ImuInput, noise_model: NoiseModel, config: NavConfig | None = None,
@@ -586,184 +541,37 @@ def run(imu: ImuInput, noise_model: NoiseModel, config: NavConfig | None = None,
         Given initial state; default: static alignment over ``config.align_s``.
     """
     cfg = NavConfig() if config is None else config
-    required: list[tuple[str, object, type]] = [
-        ("imu", imu, ImuInput), ("noise_model", noise_model, NoiseModel),
-        ("config", cfg, NavConfig)]
-    for name, obj, typ in required:
-        if not isinstance(obj, typ):
-            raise InputError(f"{name}: expected {typ.__name__}, got {type(obj).__name__}")
-    optional: list[tuple[str, object, type]] = [
-        ("gnss", gnss, GnssInput), ("wheels", wheels, WheelInput),
-        ("initial", initial, InitialState)]
-    for name, obj, typ in optional:
-        if obj is not None and not isinstance(obj, typ):
-            raise InputError(f"{name}: expected {typ.__name__} or None, got "
-                             f"{type(obj).__name__}")
-    Tb = attitude.C_FRD_FLU if cfg.body_frame == "flu" else np.eye(3)
-    t = np.ascontiguousarray(imu.time)
-    d = np.diff(t)
-    dts = np.concatenate([[d[0]], d])
-    tau = float(np.median(d))
-    k_in = dts[:, None] if imu.kind == "rate" else 1.0
-    dth = np.ascontiguousarray((np.asarray(imu.gyro) * k_in) @ Tb.T)
-    dvl = np.ascontiguousarray((np.asarray(imu.accel) * k_in) @ Tb.T)
-    wt, wdt, wspd, wsteer, wmask = _wheel_arrays(wheels, cfg)
-    used = cfg.wheels_used
-    g_tau, g_sig, g_ref = 0.0, np.zeros(3), -1
-    if cfg.gnss_error_tau_s > 0.0 and gnss is not None:
-        g_ref = _align.reference_fix(t, dts, np.asarray(gnss.time), cfg, initial)
-        g_tau = float(cfg.gnss_error_tau_s)
-        g_sig = (math.sqrt(cfg.gnss_error_fraction) * cfg.gnss_sigma_scale
-                 * np.asarray(gnss.sigma_enu)[g_ref, [1, 0, 2]])
-    lay = state_layout(noise_model, cfg.layout, 1.0 / tau, ramp=cfg.ramp,
-                       wheel_scale=str(cfg.estimate_wheel_scale) if used else "none",
-                       wheels=used, wheel_scale_sigma=cfg.wheel_scale_sigma,
-                       wheel_scale_rw=cfg.wheel_scale_rw, gnss_error_tau=g_tau,
-                       gnss_error_sigma=g_sig)
-    notes = [f"model: {w}" for w in lay.warnings]
-    if cfg.gnss_error_tau_s > 0.0 and gnss is None:
-        notes.append("gnss_error_tau_s: no GNSS fixes given; the GNSS error states are not used")
-    lev_g = Tb @ np.array(cfg.gnss_lever_arm_b)
-    lev_w, lev_nhc, wheelbase, track = _geometry(cfg, Tb)
-    if wheels is not None and not used:
-        notes.append("wheels: given but wheel_config='none': used for static detection only")
-    static, detector = _align.static_flags(t, dth, dvl, dts, wheels, lay,
-                                           cfg.static_speed_threshold, cfg.static_window_s,
-                                           cfg.static_alpha)
-    if gnss is not None:
-        g_t = np.ascontiguousarray(gnss.time)
-        g_lla = np.ascontiguousarray(gnss.lla)
-        g_scale2 = float(cfg.gnss_sigma_scale) ** 2
-        g_var = np.ascontiguousarray(np.asarray(gnss.sigma_enu)[:, [1, 0, 2]] ** 2 * g_scale2)
-        has_v = gnss.v_enu is not None
-        flip = np.array([1.0, 1.0, -1.0])
-        g_v = (np.ascontiguousarray(np.asarray(gnss.v_enu)[:, [1, 0, 2]] * flip) if has_v
-               else np.zeros_like(g_lla))
-        g_vvar = (np.ascontiguousarray(np.asarray(gnss.sigma_v)[:, [1, 0, 2]] ** 2 * g_scale2)
-                  if has_v else np.ones_like(g_lla))
-    else:
-        g_t, g_lla, g_var, g_v, g_vvar = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)),
-                                          np.zeros((0, 3)), np.zeros((0, 3)))
-        has_v = False
-    c_v, c_vvar, has_course = g_v, g_vvar, has_v
-    if gnss is not None and not has_v and g_t.size >= 3:
-        c_v, c_vvar = _course_velocity(g_t, g_lla, g_var)
-        has_course = True
-    init = _align.initialize(t, dth, dvl, dts, static, gnss, cfg, lay, noise_model, initial,
-                             lev_g, g_var, (c_v, c_vvar) if has_course else None, wheels)
-    notes += list(init.notes)
-    gdata = None
-    if gnss is not None:
-        if not has_v and has_course and (init.pending or init.method == "motion_gnss"):
-            notes.append(f"heading: the GNSS fixes have no velocity; the "
-                         f"{'in-motion alignment' if not init.pending else 'heading reset'} "
-                         f"uses central differences of the fix positions (coarse: σ_v = "
-                         f"σ_pos/(√2 Δt))")
-        elif not init.pending:
-            c_v, c_vvar, has_course = g_v, g_vvar, has_v
-        gdata = _p.GnssData(g_t, g_lla, g_var, g_v, g_vvar, has_v, c_v, c_vvar, has_course,
-                            quality=gnss.quality)
-    wdata = None if wheels is None else _p.WheelData(wt, wdt, wspd, wsteer, wmask)
-    k0 = init.k0
-    rate = 1.0 / tau
-    cov_every = cfg.cov_every or max(1, round(COV_STEP_S * rate))
-    out_every = cfg.out_every or max(1, round(rate / OUT_RATE_HZ))
-    out_k = np.arange(k0, t.size, out_every, dtype=np.int64)
-    if out_k[-1] != t.size - 1:
-        out_k = np.append(out_k, t.size - 1)
-    omega = earth.earth_rate_ecef()[2] if cfg.earth_rotation else 0.0
-    rc = _p.RunContext(cfg, lay, t, k0, 0.5 * tau, rate, init.pending, omega, gdata, wdata,
-                       lev_g, lev_w, lev_nhc, wheelbase, track)
-    plan = _plan(registry.units(), rc, t.size - k0)
-    pos, v, q = init.pos.copy(), init.v.copy(), np.array(init.q, dtype=np.float64)
-    sens = np.zeros(lay.n - 9)
-    P = np.ascontiguousarray(init.P, dtype=np.float64)
-    with _p.quiet_first_class():
-        out = _filter.run(t, dth, dvl, k0, pos, v, q, sens, P, pack_layout(lay),
-                          np.array(lay.dec), np.array(lay.qs), np.array(lay.qa),
-                          np.array(lay.qg), static, plan.units, plan.inits, plan.tables,
-                          plan.params, plan.sched, plan.order, plan.thr, plan.hub,
-                          plan.rec, cov_every,
-                          init.pending, cfg.earth_rotation, omega, cfg.static_speed_threshold,
-                          out_k, plan.n_log)
-    if out[-1] >= 0:
-        name, mr = plan.kinds[out[-1]][0], int(plan.sched[out[-1], _filter.S_MAX_ROWS])
-        raise InputError(f"measurement unit {name!r}: predict returned more rows than its "
-                         f"max_rows ({mr})")
-    return build_result(out[:-1], lay, cfg, Tb, init, detector, notes, plan.kinds,
-                        plan.monitor)
+    if not isinstance(imu, ImuInput):
+        raise InputError(f"imu: expected ImuInput, got {type(imu).__name__}")
+    _check_inputs(noise_model, cfg, gnss, wheels, initial)
+    from imunoise.nav.filter import session
+
+    return next(session.run_chunks([imu], noise_model, cfg, gnss, wheels, initial, chunk=0))
 
 
-@dataclass(frozen=True)
-class _Plan:
-    """The registered units of one run, as the compiled loop takes them."""
+def run_stream(imu_chunks: Iterable[ImuInput], noise_model: NoiseModel,
+               config: NavConfig | None = None, gnss: GnssInput | None = None,
+               wheels: WheelInput | None = None, initial: InitialState | None = None, *,
+               chunk: int | None = None, tmp_dir: str | None = None) -> Iterator[NavResult]:
+    """:func:`run` over a record given in chunks, in bounded memory: yields one
+    :class:`NavResult` per chunk of ``chunk`` IMU epochs (default
+    :data:`imunoise.nav.filter.session.CHUNK`) in time order.
 
-    kinds: tuple[tuple[str, int], ...]
-    units: tuple[Any, ...]
-    inits: tuple[Any, ...]
-    tables: tuple[np.ndarray, ...]
-    params: tuple[np.ndarray, ...]
-    sched: np.ndarray
-    order: np.ndarray
-    thr: np.ndarray
-    hub: np.ndarray
-    rec: np.ndarray
-    monitor: tuple[bool, ...]
-    n_log: int
+    Each result holds the output epochs of its chunk; its statistics, notes, update log and
+    verdict (``consistent``, ``failure_reason``) are those of the run so far, so the last
+    one's are the run's. The trajectory is bit-for-bit that of :func:`run` on the
+    concatenated record, whatever the chunking (:mod:`imunoise.nav.filter.session`). With
+    ``config.smooth`` the forward pass runs first (its outputs and the smoother's nodes go to
+    temporary files in ``tmp_dir``) and the results yielded are the smoothed ones.
+    ``imu_chunks``: :class:`ImuInput` chunks of one kind with increasing times (e.g.
+    :func:`imunoise.nav.io.iter_imu`).
+    """
+    from imunoise.nav.filter import session
 
-
-def _plan(units: Sequence[_p.MeasurementUnit], rc: _p.RunContext, n_steps: int) -> _Plan:
-    """Prepare every unit for the run: schedule rows, tables, parameters, gate thresholds."""
-    nu = len(units)
-    pad = _p.MAX_UNITS - nu
-    empty = np.zeros((0, 1))
-    sched = np.zeros((nu, _filter.N_SCHED), dtype=np.int64)
-    tables: list[np.ndarray] = []
-    params: list[np.ndarray] = []
-    n_log = 8
-    for i, u in enumerate(units):
-        d = u.prepare(rc)
-        if d is not None and not isinstance(d, _p.UnitData):
-            raise InputError(f"measurement unit {u.name!r}: prepare returned "
-                             f"{type(d).__name__}, expected UnitData or None")
-        by_table = u.schedule.by == "table"
-        if d is not None and by_table and d.table is None:
-            raise InputError(f"measurement unit {u.name!r}: UnitData.table is required for "
-                             f"Schedule(by='table')")
-        tab = empty if d is None or d.table is None else d.table
-        tables.append(tab)
-        params.append(np.zeros(1) if d is None else d.params)
-        if d is None:
-            continue
-        row = sched[i]
-        row[_filter.S_ACTIVE] = 1
-        row[_filter.S_BY_EPOCHS] = 0 if by_table else 1
-        row[_filter.S_EVERY] = d.every
-        row[_filter.S_WHEN] = ("always", "static", "moving").index(u.schedule.when)
-        row[_filter.S_START] = ((d.start if d.start is not None
-                                 else _p.first_row(tab[:, 0], rc)) if by_table else 0)
-        row[_filter.S_HEADING] = int(u.schedule.needs_heading)
-        row[_filter.S_INIT] = int(u.init is not None)
-        row[_filter.S_INTERVAL] = int(u.schedule.consumes_interval)
-        row[_filter.S_WINDOW] = int(u.schedule.consumes_window)
-        row[_filter.S_MAX_ROWS] = u.max_rows
-        row[_filter.S_STREAK] = rc.config.reject_streak if u.recovery else 0
-        n_log += tab.shape[0] if by_table else n_steps // d.every + 1
-    mmax = max(u.max_rows for u in units)
-    thr = np.zeros((nu, mmax + 1))
-    hub = np.zeros((nu, mmax + 1))
-    rec = np.zeros((nu, rc.layout.n))
-    ha = float(rc.config.huber_alpha)
-    for i, u in enumerate(units):
-        alpha = rc.config.gating_alpha if u.gating_alpha is None else u.gating_alpha
-        thr[i] = gate_thresholds(alpha, mmax)
-        # the Huber point: inside the gate, or the gate itself (off)
-        hub[i] = (np.minimum(gate_thresholds(ha, mmax), thr[i]) if u.robust and ha > 0.0
-                  else thr[i])
-        rec[i] = _p.recovery_mask(u, rc.layout)
-    order = np.array(sorted(range(nu), key=lambda i: (units[i].order, i)), dtype=np.int64)
-    return _Plan(tuple((u.name, u.dof) for u in units),
-                 tuple(u.predict for u in units) + (_filter.noop_predict,) * pad,
-                 tuple(u.init or _filter.noop_init for u in units) + (_filter.noop_init,) * pad,
-                 tuple(tables) + (empty,) * pad, tuple(params) + (np.zeros(1),) * pad,
-                 sched, order, thr, hub, rec, tuple(u.monitor for u in units), n_log)
+    cfg = NavConfig() if config is None else config
+    _check_inputs(noise_model, cfg, gnss, wheels, initial)
+    n = session.CHUNK if chunk is None else int(chunk)
+    if n < 1:
+        raise InputError(f"chunk: expected a positive number of IMU epochs, got {chunk!r}")
+    yield from session.run_chunks(imu_chunks, noise_model, cfg, gnss, wheels, initial,
+                                  chunk=n, tmp_dir=tmp_dir)

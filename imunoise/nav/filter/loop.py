@@ -134,10 +134,13 @@ def _record(io: int, tk: float, pos: np.ndarray, v: np.ndarray, q: np.ndarray,
             out_blk: np.ndarray, out_bvar: np.ndarray,
             out_flag: np.ndarray) -> None:  # pragma: no cover - compiled
     out_t[io] = tk
-    out_nav[io, 0:3] = pos
-    out_nav[io, 3:6] = v
-    out_nav[io, 6:10] = q
-    out_sens[io] = sens
+    for i in range(3):
+        out_nav[io, i] = pos[i]
+        out_nav[io, 3 + i] = v[i]
+    for i in range(4):
+        out_nav[io, 6 + i] = q[i]
+    for i in range(sens.shape[0]):
+        out_sens[io, i] = sens[i]
     n = P.shape[0]
     for i in range(n):
         out_pd[io, i] = P[i, i]
@@ -149,7 +152,8 @@ def _record(io: int, tk: float, pos: np.ndarray, v: np.ndarray, q: np.ndarray,
         for i in range(3):
             for j in range(3):
                 out_blk[io, 3, i, j] = P[g0 + i, g0 + j]
-    out_bvar[io, :] = 0.0
+    for i in range(6):
+        out_bvar[io, i] = 0.0
     for j in range(aidx.shape[0]):
         for m in range(aidx.shape[0]):
             if aax[j] == aax[m]:
@@ -162,59 +166,143 @@ def _record(io: int, tk: float, pos: np.ndarray, v: np.ndarray, q: np.ndarray,
 
 
 @njit(cache=True)
-def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarray,
-        v: np.ndarray, q: np.ndarray, sens: np.ndarray, P: np.ndarray, lay: np.ndarray,
-        dec: np.ndarray, qs: np.ndarray, qa: np.ndarray, qg: np.ndarray, static: np.ndarray,
-        units: Any, inits: Any, tables: Any, params: Any, sched: np.ndarray,
+def _phi_step(Phi: np.ndarray, Pnn: np.ndarray, Pns: np.ndarray, phd: np.ndarray,
+              W: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``Φ ← Φ_step Φ`` with ``Φ_step = [[Φnn, Φns], [0, diag(φ)]]`` (the covariance step's
+    transition, left in the work arrays by ``propagate_gm``); W (n, n) work."""
+    n = Phi.shape[0]
+    ns = n - 9
+    for i in range(9):
+        for j in range(n):
+            s = 0.0
+            for k in range(9):
+                s += Pnn[i, k] * Phi[k, j]
+            for k in range(ns):
+                a = Pns[i, k]
+                if a != 0.0:
+                    s += a * Phi[9 + k, j]
+            W[i, j] = s
+    for i in range(ns):
+        for j in range(n):
+            W[9 + i, j] = phd[i] * Phi[9 + i, j]
+    for i in range(n):
+        for j in range(n):
+            Phi[i, j] = W[i, j]
+
+
+@njit(cache=True)
+def _node(nn: int, tk: float, kg: int, linked: bool, pos: np.ndarray, v: np.ndarray,
+          q: np.ndarray, sens: np.ndarray, P: np.ndarray, Pm: np.ndarray, Phi: np.ndarray,
+          dxs: np.ndarray, node_f: np.ndarray, node_i: np.ndarray,
+          node_P: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Store smoother node ``nn``: time, epoch, the nominal after the updates, the summed
+    injected correction, P⁻ (before the updates), P⁺ and Φ since the previous node."""
+    n = P.shape[0]
+    ns = n - 9
+    node_f[nn, 0] = tk
+    for i in range(3):
+        node_f[nn, 1 + i] = pos[i]
+        node_f[nn, 4 + i] = v[i]
+    for i in range(4):
+        node_f[nn, 7 + i] = q[i]
+    for i in range(ns):
+        node_f[nn, 11 + i] = sens[i]
+    for i in range(n):
+        node_f[nn, 11 + ns + i] = dxs[i]
+    node_i[nn, 0] = kg
+    node_i[nn, 1] = 1 if linked else 0
+    for i in range(n):
+        for j in range(n):
+            node_P[nn, 0, i, j] = Pm[i, j]
+            node_P[nn, 1, i, j] = P[i, j]
+            node_P[nn, 2, i, j] = Phi[i, j]
+
+
+# float carry (``cf``) and int carry (``ci``) slots of :func:`run`
+CF_COV_DT, CF_T_HEADING, CF_T_NODE = 0, 1, 2
+N_CF = 3
+CI_COV_COUNT, CI_PENDING, CI_FIRST, CI_STARTED, CI_LINKED = 0, 1, 2, 3, 4
+N_CI = 5
+# rows of the vector carry ``cv3`` (5, 3)
+V_PREV_DTH, V_PREV_DV, V_CV_PREV, V_COV_DTH, V_COV_DV = 0, 1, 2, 3, 4
+
+
+@njit(cache=True)
+def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, static: np.ndarray, kstart: int,
+        kofs: int, pos: np.ndarray, v: np.ndarray, q: np.ndarray, sens: np.ndarray,
+        P: np.ndarray, lay: np.ndarray, dec: np.ndarray, qs: np.ndarray, qa: np.ndarray,
+        qg: np.ndarray, units: Any, inits: Any, tables: Any, params: Any, sched: np.ndarray,
         order: np.ndarray, thr: np.ndarray, hub: np.ndarray, rec: np.ndarray, cov_every: int,
-        pending: bool, earth: bool, omega: float, static_v: float, out_k: np.ndarray,
-        n_log: int) -> tuple[Any, ...]:  # pragma: no cover - compiled
-    """The filter loop (module docstring and :mod:`imunoise.nav.filter.ekf`).
+        earth: bool, omega: float, static_v: float, cf: np.ndarray, ci: np.ndarray,
+        cv3: np.ndarray, ctx: np.ndarray, qsl: np.ndarray, streak: np.ndarray,
+        skipped: np.ndarray, skind_u: np.ndarray, ptr: np.ndarray, next_t: np.ndarray,
+        left: np.ndarray, out_k: np.ndarray, io0: int, out_t: np.ndarray,
+        out_nav: np.ndarray, out_sens: np.ndarray, out_pd: np.ndarray, out_blk: np.ndarray,
+        out_bvar: np.ndarray, out_flag: np.ndarray, log_t: np.ndarray, log_kind: np.ndarray,
+        log_nis: np.ndarray, log_dof: np.ndarray, log_st: np.ndarray, log_w: np.ndarray,
+        smooth: bool, node_dt: float, Phi: np.ndarray, node_f: np.ndarray,
+        node_i: np.ndarray, node_P: np.ndarray) -> tuple[int, int, int, int, int]:
+    # pragma: no cover - compiled
+    """The filter loop over one chunk of IMU epochs (module docstring, :mod:`.ekf`).
+
+    Resumable: everything the next epoch needs is in the state and carry arrays, updated in
+    place, so a record is filtered chunk by chunk (bounded memory) with the same result as in
+    one call. Epoch 0 of the chunk arrays is the last epoch already filtered (the initial
+    epoch in the first call); the call filters epochs ``kstart`` … N − 1 and returns early
+    (at an epoch boundary) when the update log or the smoother's node buffer is full.
 
     Parameters
     ----------
     t : (N,) s
-        IMU epochs; ``dth``/``dvl`` (N, 3) the raw increments (rad, m/s, body FRD).
-    k0 : int
-        Initial epoch; ``pos``, ``v``, ``q``, ``sens`` (nominal) and ``P`` (n, n) are its
-        state, updated in place.
+        IMU epochs of the chunk; ``dth``/``dvl`` (N, 3) the raw increments (rad, m/s, body
+        FRD); ``static`` (N,) int8 the static detector's flag.
+    kstart : int
+        First epoch to filter (≥ 1); ``kofs`` the global index of chunk epoch 0.
+    pos, v, q, sens, P : arrays
+        The nominal state (lat, lon rad, h m; NED m/s; q_nb; sensor states) and the
+        covariance (n, n) at epoch ``kstart − 1``, updated in place.
     lay : int64
         Packed layout (:func:`imunoise.nav.measurements.layout.pack_layout`).
     dec, qs : (n − 9,)
         −1/τ (1/s) and driving PSD of the sensor states.
     qa, qg : (3,)
         Accel (m²/s³) and gyro (rad²/s) white-noise PSDs.
-    static : (N,) int8
-        Static detector flag.
     units, inits, tables, params : tuples of MAX_UNITS
         The units' predict functions, init hooks, data tables and parameter vectors.
     sched : (U, N_SCHED) int64
         Schedule of the U registered units (columns ``S_*``); ``order`` (U,) their order.
-    thr : (U, m_max + 1)
-        χ² gate thresholds per unit and row count.
-    hub : (U, m_max + 1)
-        Huber points of the robust weighting per unit and row count (= ``thr``: off).
+    thr, hub : (U, m_max + 1)
+        χ² gate thresholds and Huber points per unit and row count (hub = thr: not robust).
     rec : (U, n)
         1.0 on the states a unit's recovery inflates (``sched[u, S_STREAK]`` > 0).
     cov_every : int
         IMU epochs per covariance step.
-    pending : bool
-        Heading unknown at the start.
     earth : bool
         Earth rotation in the mechanization; ``omega`` the Earth rate used (rad/s).
     static_v : float
         Static speed threshold, m/s (the nominal must also be this slow, plus 3σ_v).
-    out_k : (N_out,) int64
-        Output epochs; ``n_log`` the capacity of the update log.
+    cf, ci, cv3, ctx, qsl, streak, skipped, skind_u, ptr, next_t, left : carry
+        Scalars (``CF_*``, ``CI_*``: covariance-step time and count, heading pending and its
+        time, first step, ...), the previous increments and interval sums (``V_*`` rows),
+        the epoch context, the sensor-state PSDs in use, rejection streaks and skipped
+        counts per unit, and the schedule state (unit kind 0/1 table/2 epochs, next table
+        row and its time, epochs to the next epoch-unit call).
+    out_k : (M,) int64
+        Chunk-local output epochs (ascending; 0 only in the first call); ``io0`` the first
+        output slot to fill; ``out_*`` the output buffers (M rows).
+    log_* : (L,)
+        Update log buffers (time, kind, NIS, rows, status, scale).
+    smooth : bool
+        Store smoother nodes (:mod:`.smoother`): at covariance steps with a due unit or
+        ``node_dt`` s after the previous node, once the heading is known; ``Phi`` (n, n)
+        the transition since the last node, ``node_f``/``node_i``/``node_P`` the buffers.
 
     Returns
     -------
-    tuple
-        Output arrays (time, nominal, sensor states, diag P, 3 × 3 blocks, bias variances,
-        flags), the update log (time, kind, NIS, rows, status, scale: the R factor of a
-        down-weighted update, λ of a recovery, else 1), skipped counts per unit, the
-        heading time (NaN: none) and the index of a unit that returned more rows than its
-        ``max_rows`` (−1: none; the loop stops there).
+    tuple of int
+        Next epoch to filter (N: chunk done), outputs filled, log entries, nodes stored, and
+        the index of a unit that returned more rows than its ``max_rows`` (−1: none; the loop
+        stops there).
     """
     n = P.shape[0]
     ns = n - 9
@@ -222,27 +310,14 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
     no = out_k.shape[0]
     nu = sched.shape[0]
     mmax = thr.shape[1] - 1
+    n_log = log_t.shape[0]
+    n_node = node_f.shape[0] if smooth else 0
     aidx, aax = accel_states(lay)
     gidx, gax = gyro_states(lay)
     skind, sax = sensor_kinds(lay)
     sa0, sg0, g0 = lay[LAY_SA0], lay[LAY_SG0], lay[LAY_G0]
-    out_t = np.empty(no)
-    out_nav = np.empty((no, 10))
-    out_sens = np.empty((no, ns))
-    out_pd = np.empty((no, n))
-    out_blk = np.zeros((no, 4, 3, 3))
-    out_bvar = np.empty((no, 6))
-    out_flag = np.zeros(no, dtype=np.int8)
-    log_t = np.empty(n_log)
-    log_kind = np.empty(n_log, dtype=np.int8)
-    log_nis = np.empty(n_log)
-    log_dof = np.empty(n_log, dtype=np.int8)
-    log_st = np.empty(n_log, dtype=np.int8)
-    log_w = np.empty(n_log)
     nlog = 0
-    streak = np.zeros(nu, dtype=np.int64)
-    skipped = np.zeros(nu, dtype=np.int64)
-    t_heading = math.nan
+    nnode = 0
     bad = -1  # a unit that returned more rows than its max_rows
     # work arrays
     C = np.empty((3, 3))
@@ -258,75 +333,63 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
     r = np.zeros(mmax)
     Rd = np.zeros(mmax)
     dx = np.zeros(n)
+    dxs = np.zeros(n)
+    Pm = np.zeros((n, n))
     PHt = np.zeros((n, mmax))
     S = np.zeros((mmax, mmax))
     Lc = np.zeros((mmax, mmax))
     K = np.zeros((n, mmax))
     A = np.empty((n, n))
     zero3 = np.zeros(3)
-    prev_dth = np.zeros(3)
-    prev_dv = np.zeros(3)
     dth_c = np.zeros(3)
     dv_c = np.zeros(3)
     ba = np.zeros(3)
     bg = np.zeros(3)
-    cov_dth = np.zeros(3)
-    cov_dv = np.zeros(3)
     f_m = np.zeros(3)
     w_m = np.zeros(3)
-    cv_prev = np.zeros(3)
     cv = np.zeros(3)
     w_ib = np.zeros(3)
     w_ie = np.zeros(3)
     dW = np.zeros(3)
-    ctx = np.zeros(_p.N_CTX)
-    cov_dt = 0.0
-    cov_count = 0
     W = omega
-    ctx[_p.CTX_OMEGA] = W
     n_ex = 3 if g0 >= 0 else 0
-    qsl = qs.copy()  # units may adapt the PSD of their states (the GNSS errors: latest fix)
     phd = np.empty(ns)
     qdd = np.empty(ns)
-    # schedule state: kind (0 inactive, 1 table, 2 epochs), the next row and its time stamp of
-    # every table unit, the epochs left until the next call of every epoch unit
     due = np.zeros(nu, dtype=np.bool_)
-    kind = np.zeros(nu, dtype=np.int64)
-    ptr = np.zeros(nu, dtype=np.int64)
-    next_t = np.full(nu, np.inf)
-    left = np.zeros(nu, dtype=np.int64)
-    for u in range(nu):
-        if sched[u, S_ACTIVE] == 0:
-            continue
-        if sched[u, S_BY_EPOCHS] == 0:
-            kind[u] = 1
-            tab = tables[u]
-            ptr[u] = sched[u, S_START]
-            if ptr[u] < tab.shape[0]:
-                next_t[u] = tab[ptr[u], 0]
-        else:
-            kind[u] = 2
-            left[u] = sched[u, S_EVERY]
-    ctx[_p.CTX_IT0] = t[k0]
+    pending = ci[CI_PENDING] != 0
+    io = io0
     quat_to_dcm(q, C)
-    for i in range(3):
-        cv_prev[i] = C[0, i] * v[0] + C[1, i] * v[1] + C[2, i] * v[2]
-    if pending:
-        for j in range(n):
-            P[8, j] = 0.0
-            P[j, 8] = 0.0
-    io = 0
-    if no > 0 and out_k[0] == k0:
-        _record(0, t[k0], pos, v, q, sens, P, aidx, aax, gidx, gax, g0, 0 if pending else 1,
-                out_t, out_nav, out_sens, out_pd, out_blk, out_bvar, out_flag)
-        io = 1
-    for k in range(k0 + 1, N):
+    if ci[CI_STARTED] == 0:  # the initial epoch (chunk epoch 0 of the first call)
+        ci[CI_STARTED] = 1
+        ctx[_p.CTX_OMEGA] = W
+        ctx[_p.CTX_IT0] = t[0]
+        for i in range(3):
+            cv3[V_CV_PREV, i] = C[0, i] * v[0] + C[1, i] * v[1] + C[2, i] * v[2]
+        if pending:
+            for j in range(n):
+                P[8, j] = 0.0
+                P[j, 8] = 0.0
+        if io < no and out_k[io] == 0:
+            _record(io, t[0], pos, v, q, sens, P, aidx, aax, gidx, gax, g0,
+                    0 if pending else 1, out_t, out_nav, out_sens, out_pd, out_blk, out_bvar,
+                    out_flag)
+            io += 1
+        if smooth and not pending:  # the first node: the initial state
+            _node(0, t[0], kofs, False, pos, v, q, sens, P, P, Phi, dxs, node_f, node_i,
+                  node_P)
+            nnode = 1
+            cf[CF_T_NODE] = t[0]
+            ci[CI_LINKED] = 1
+    for k in range(kstart, N):
+        if nlog + nu > n_log or (smooth and nnode >= n_node):  # buffers full: resume here
+            return k, io, nlog, nnode, bad
         dt = t[k] - t[k - 1]
         half = 0.5 * dt
         tk = t[k]
         # ---- corrected increments and mechanization
-        ba[:] = 0.0
-        bg[:] = 0.0
+        for i in range(3):
+            ba[i] = 0.0
+            bg[i] = 0.0
         for j in range(aidx.shape[0]):
             ba[aax[j]] += sens[aidx[j] - 9]
         for j in range(gidx.shape[0]):
@@ -336,27 +399,29 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
             sg = sens[sg0 - 9 + i] if sg0 >= 0 else 0.0
             dv_c[i] = (dvl[k, i] - ba[i] * dt) / (1.0 + sa)
             dth_c[i] = (dth[k, i] - bg[i] * dt) / (1.0 + sg)
-        if k == k0 + 1:
+        if ci[CI_FIRST] != 0:
             mech_step(pos, v, q, dth_c, dv_c, zero3, zero3, dt, earth)
+            ci[CI_FIRST] = 0
         else:
-            mech_step(pos, v, q, dth_c, dv_c, prev_dth, prev_dv, dt, earth)
-        prev_dth[:] = dth_c
-        prev_dv[:] = dv_c
+            mech_step(pos, v, q, dth_c, dv_c, cv3[V_PREV_DTH], cv3[V_PREV_DV], dt, earth)
+        for i in range(3):
+            cv3[V_PREV_DTH, i] = dth_c[i]
+            cv3[V_PREV_DV, i] = dv_c[i]
         for j in range(ns):
             if dec[j] != 0.0:
                 sens[j] *= math.exp(dec[j] * dt)
         # ---- accumulators (covariance step) and the epoch context of the units
-        cov_dt += dt
-        cov_count += 1
+        cf[CF_COV_DT] += dt
+        ci[CI_COV_COUNT] += 1
         for i in range(3):
-            cov_dth[i] += dth_c[i]
-            cov_dv[i] += dv_c[i]
+            cv3[V_COV_DTH, i] += dth_c[i]
+            cv3[V_COV_DV, i] += dv_c[i]
             w_ib[i] = dth_c[i] / dt
         quat_to_dcm(q, C)
         earth_terms(pos[0], pos[2], W, w_ie, dW)
         for i in range(3):
             cv[i] = C[0, i] * v[0] + C[1, i] * v[1] + C[2, i] * v[2]
-            ctx[_p.CTX_ICV + i] += 0.5 * dt * (cv_prev[i] + cv[i])
+            ctx[_p.CTX_ICV + i] += 0.5 * dt * (cv3[V_CV_PREV, i] + cv[i])
             cie = C[0, i] * w_ie[0] + C[1, i] * w_ie[1] + C[2, i] * w_ie[2]
             ctx[_p.CTX_IW + i] += dth_c[i] - dt * cie
             ctx[_p.CTX_WIB + i] = w_ib[i]
@@ -383,9 +448,9 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
         any_due = False
         for u in range(nu):
             d = False
-            if kind[u] == 1:  # a table: its next time stamp within half an interval
+            if skind_u[u] == 1:  # a table: its next time stamp within half an interval
                 d = next_t[u] <= tk + half
-            elif kind[u] == 2:  # every S_EVERY epochs ((k − k0) % every == 0), if static/moving
+            elif skind_u[u] == 2:  # every S_EVERY epochs, if static/moving
                 left[u] -= 1
                 if left[u] == 0:
                     left[u] = sched[u, S_EVERY]
@@ -393,10 +458,12 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                     d = wh == WHEN_ALWAYS or (wh == WHEN_STATIC) == st
             due[u] = d
             any_due = any_due or d
-        if cov_count >= cov_every or any_due:
+        node = False
+        if ci[CI_COV_COUNT] >= cov_every or any_due:
+            cov_dt = cf[CF_COV_DT]
             for i in range(3):
-                f_m[i] = cov_dv[i] / cov_dt
-                w_m[i] = cov_dth[i] / cov_dt
+                f_m[i] = cv3[V_COV_DV, i] / cov_dt
+                w_m[i] = cv3[V_COV_DTH, i] / cov_dt
             nav_block(pos[0], pos[2], v, C, f_m, W, F9)
             fill_fns(C, f_m, w_m, aidx, aax, gidx, gax, sa0, sg0, Fns)
             for i in range(3):
@@ -413,24 +480,34 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                 for j in range(n):
                     P[8, j] = 0.0
                     P[j, 8] = 0.0
-            cov_dt = 0.0
-            cov_count = 0
-            cov_dth[:] = 0.0
-            cov_dv[:] = 0.0
+            elif smooth:
+                _phi_step(Phi, Pnn, Pns, phd, T)
+                node = any_due or tk - cf[CF_T_NODE] >= node_dt - 0.25 * dt
+                if node:
+                    for i in range(n):
+                        dxs[i] = 0.0
+                        for j in range(n):
+                            Pm[i, j] = P[i, j]
+            cf[CF_COV_DT] = 0.0
+            ci[CI_COV_COUNT] = 0
+            for i in range(3):
+                cv3[V_COV_DTH, i] = 0.0
+                cv3[V_COV_DV, i] = 0.0
         # ---- the due units, in order
         heading_now = False
         for oi in range(nu):
             u = order[oi]
             if not due[u]:
                 continue
-            j = ptr[u] if kind[u] == 1 else -1
+            j = ptr[u] if skind_u[u] == 1 else -1
             if sched[u, S_HEADING] != 0 and (pending or heading_now):
                 if pending and sched[u, S_INIT] != 0:
                     if inits[u](pos, v, q, C, sens, qsl, P, ctx, lay, params[u], tables[u],
                                 j) != 0:
                         pending = False
+                        ci[CI_PENDING] = 0
                         heading_now = True  # this epoch's heading-dependent samples used
-                        t_heading = tk
+                        cf[CF_T_HEADING] = tk
                 if not heading_now:
                     skipped[u] += 1
             else:
@@ -463,10 +540,12 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                         _inject_keep_means(pos, v, q, sens, dx, skind, sax, sa0, sg0, gidx,
                                            gax, ctx)
                         quat_to_dcm(q, C)
-                    if nlog < n_log:
-                        log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, u, nis
-                        log_dof[nlog], log_st[nlog], log_w[nlog] = m, stt, w
-                        nlog += 1
+                        if node:
+                            for i in range(n):
+                                dxs[i] += dx[i]
+                    log_t[nlog], log_kind[nlog], log_nis[nlog] = tk, u, nis
+                    log_dof[nlog], log_st[nlog], log_w[nlog] = m, stt, w
+                    nlog += 1
             if j >= 0:  # next row; more rows in this interval: faster than the IMU, unusable
                 tab = tables[u]
                 jj = j + 1
@@ -485,15 +564,32 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, k0: int, pos: np.ndarra
                     ctx[_p.CTX_ZW + i] = 0.0
                 ctx[_p.CTX_ZT] = 0.0
         if bad >= 0:
-            break
+            return k, io, nlog, nnode, bad
+        # ---- smoother node (after the updates)
+        if smooth and not pending:
+            if heading_now:  # the heading was just initialised: a new start, no link
+                for i in range(n):
+                    dxs[i] = 0.0
+                    for j in range(n):
+                        Phi[i, j] = 1.0 if i == j else 0.0
+                _node(nnode, tk, kofs + k, False, pos, v, q, sens, P, P, Phi, dxs, node_f,
+                      node_i, node_P)
+                nnode += 1
+                cf[CF_T_NODE] = tk
+            elif node:
+                _node(nnode, tk, kofs + k, True, pos, v, q, sens, P, Pm, Phi, dxs, node_f,
+                      node_i, node_P)
+                nnode += 1
+                cf[CF_T_NODE] = tk
+                for i in range(n):
+                    for j in range(n):
+                        Phi[i, j] = 1.0 if i == j else 0.0
         # ---- end of the epoch
         for i in range(3):
-            cv_prev[i] = C[0, i] * v[0] + C[1, i] * v[1] + C[2, i] * v[2]
+            cv3[V_CV_PREV, i] = C[0, i] * v[0] + C[1, i] * v[1] + C[2, i] * v[2]
         if io < no and k == out_k[io]:
             flag = (0 if pending else 1) + (2 if st else 0)
             _record(io, tk, pos, v, q, sens, P, aidx, aax, gidx, gax, g0, flag, out_t, out_nav,
                     out_sens, out_pd, out_blk, out_bvar, out_flag)
             io += 1
-    return (out_t, out_nav, out_sens, out_pd, out_blk, out_bvar, out_flag, log_t[:nlog],
-            log_kind[:nlog], log_nis[:nlog], log_dof[:nlog], log_st[:nlog], log_w[:nlog],
-            skipped, t_heading, bad)
+    return N, io, nlog, nnode, bad

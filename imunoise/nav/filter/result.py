@@ -22,7 +22,8 @@ from imunoise.nav.measurements.registry import BUILTIN
 from imunoise.serialize import jsonable
 
 __all__ = ["KINDS", "MONITOR_MIN_SAMPLES", "RECOVERY_LIMIT", "RECOVERY_SPAN", "STREAK_INVALID",
-           "MeasurementStats", "NavResult", "build_result", "consistency", "nees"]
+           "ConsistencyMonitor", "MeasurementStats", "NavResult", "build_result", "consistency",
+           "nees"]
 
 #: The built-in measurement kinds, in the order of their codes in the update log (units
 #: registered with :func:`imunoise.nav.measurements.register` follow them in ``stats``).
@@ -252,6 +253,8 @@ def consistency(out_t: np.ndarray, l_t: np.ndarray, l_kind: np.ndarray, l_nis: n
     ``RECOVERY_SPAN × window_s`` (a consistent filter needs none; one may be a disturbance,
     repeated ones mean the solution keeps leaving its covariance, e.g. a wrong IMU axis that
     diverges in every turn while the window median stays moderate).
+    The whole log at once through :class:`ConsistencyMonitor` (which the filter feeds chunk
+    by chunk).
 
     Returns
     -------
@@ -261,63 +264,134 @@ def consistency(out_t: np.ndarray, l_t: np.ndarray, l_kind: np.ndarray, l_nis: n
         The first NIS failure (kind, factor, window, time), None if the statistic never
         exceeded ``ratio_limit``.
     """
-    from scipy.stats import chi2
+    mon = ConsistencyMonitor(kinds, monitor, window_s, ratio_limit)
+    mon.add(l_t, l_kind, l_nis, l_dof, l_st)
+    return mon.ok_at(out_t), mon.reason
 
-    ok = np.ones(out_t.size, dtype=bool)
-    first: tuple[float, str] | None = None
-    for u, (kind, _) in enumerate(kinds):
-        if u >= len(monitor) or not monitor[u]:
-            continue
-        sel = (l_kind == u) & (l_st != S_NUMERICAL)
-        if not np.any(sel):
-            continue
-        t, st = l_t[sel], l_st[sel]
-        ratio = l_nis[sel] / chi2.median(l_dof[sel].astype(float))
-        lo = np.searchsorted(t, t - window_s, side="right")
-        wmed = np.array([np.median(ratio[a:i + 1]) for i, a in enumerate(lo)])
-        bad = (wmed > ratio_limit) & (np.arange(t.size) + 1 - lo >= MONITOR_MIN_SAMPLES)
-        run = np.zeros(t.size, dtype=np.int64)
-        c = 0
-        for i, s_ in enumerate(st):
-            c = c + 1 if s_ == S_REJECTED else 0
-            run[i] = c
-        idx = np.searchsorted(t, out_t, side="right") - 1
-        fresh = (idx >= 0) & (out_t - t[np.maximum(idx, 0)] <= window_s)
-        ii = np.maximum(idx, 0)
-        ok &= ~(fresh & (bad[ii] | (run[ii] >= STREAK_INVALID)))
-        label = _LABELS.get(kind, kind)
-        tr = t[st == S_RECOVERED]
-        nr = RECOVERY_LIMIT
-        span = RECOVERY_SPAN * window_s
-        if tr.size >= nr:
-            hit = np.flatnonzero(tr[nr - 1:] - tr[:tr.size - nr + 1] <= span)
-            if hit.size:
-                a = int(hit[0])
-                nmax = float(np.max(l_nis[sel][st == S_RECOVERED][a:a + nr]))
-                msg = (f"{label} innovations left their predicted variance {nr} times within "
-                       f"{tr[a + nr - 1] - tr[a]:.0f} s (covariance recoveries at t = "
-                       + ", ".join(f"{x:.0f}" for x in tr[a:a + nr])
-                       + f" s, NIS up to {nmax:.3g}): the solution diverged repeatedly")
-                if first is None or tr[a + nr - 1] < first[0]:
-                    first = (float(tr[a + nr - 1]), msg)
-        if np.any(bad):
-            i0 = int(np.argmax(bad))
-            worst = float(np.max(wmed[bad]))
-            msg = (f"{label} innovations {worst:.0f}x their predicted variance (median NIS "
-                   f"over the last {window_s:g} s, limit {ratio_limit:g}x; from t = "
-                   f"{t[i0]:.0f} s): the solution diverged")
-            if first is None or t[i0] < first[0]:
-                first = (float(t[i0]), msg)
-    return ok, None if first is None else first[1]
+
+class _KindTrack:
+    """What :class:`ConsistencyMonitor` keeps of one monitored kind."""
+
+    def __init__(self) -> None:
+        self.t = np.empty(0)
+        self.ratio = np.empty(0)
+        self.bad = np.empty(0, dtype=bool)
+        self.run = np.empty(0, dtype=np.int64)
+        self.nis = np.empty(0)
+        self.streak = 0
+        self.t_rec: list[float] = []
+        self.nis_rec: list[float] = []
+        self.first_bad: tuple[float, float] | None = None  # (time, worst so far)
+        self.worst = 0.0
+
+
+class ConsistencyMonitor:
+    """The consistency test of :func:`consistency`, fed with the update log chunk by chunk.
+
+    :meth:`add` takes the next log entries (in time order), :meth:`ok_at` the validity of
+    output epochs up to the last entry added (causal: it uses only updates at or before
+    each epoch), :attr:`reason` the first failure so far. It keeps the window statistic of
+    every monitored update (small: one entry per measurement).
+    """
+
+    def __init__(self, kinds: tuple[tuple[str, int], ...], monitor: tuple[bool, ...],
+                 window_s: float, ratio_limit: float) -> None:
+        self.kinds = kinds
+        self.window_s = float(window_s)
+        self.ratio_limit = float(ratio_limit)
+        self.tracks = {u: _KindTrack() for u in range(len(kinds))
+                       if u < len(monitor) and monitor[u]}
+        self._nis_first: dict[int, tuple[float, str]] = {}
+        self._rec_first: dict[int, tuple[float, str]] = {}
+
+    def add(self, l_t: np.ndarray, l_kind: np.ndarray, l_nis: np.ndarray, l_dof: np.ndarray,
+            l_st: np.ndarray, *_: Any) -> None:
+        """Add the next update-log entries (time, kind, NIS, rows, status)."""
+        from scipy.stats import chi2
+
+        for u, tr in self.tracks.items():
+            sel = (l_kind == u) & (l_st != S_NUMERICAL)
+            if not np.any(sel):
+                continue
+            t_new, st = l_t[sel], l_st[sel]
+            r_new = l_nis[sel] / chi2.median(l_dof[sel].astype(float))
+            n_old = tr.t.size
+            tr.t = np.concatenate([tr.t, t_new])
+            tr.ratio = np.concatenate([tr.ratio, r_new])
+            tr.nis = np.concatenate([tr.nis, l_nis[sel]])
+            t, ratio = tr.t, tr.ratio
+            idx = np.arange(n_old, t.size)
+            lo = np.searchsorted(t, t_new - self.window_s, side="right")
+            wmed = np.array([np.median(ratio[a:i + 1]) for a, i in zip(lo, idx, strict=True)])
+            bad = (wmed > self.ratio_limit) & (idx + 1 - lo >= MONITOR_MIN_SAMPLES)
+            run = np.zeros(t_new.size, dtype=np.int64)
+            c = tr.streak
+            for i, s_ in enumerate(st):
+                c = c + 1 if s_ == S_REJECTED else 0
+                run[i] = c
+            tr.streak = c
+            tr.bad = np.concatenate([tr.bad, bad])
+            tr.run = np.concatenate([tr.run, run])
+            label = _LABELS.get(self.kinds[u][0], self.kinds[u][0])
+            if np.any(bad):
+                worst = float(np.max(wmed[bad]))
+                if tr.first_bad is None:
+                    tr.first_bad = (float(t_new[int(np.argmax(bad))]), worst)
+                tr.worst = max(tr.worst, worst)
+                t0 = tr.first_bad[0]
+                self._nis_first[u] = (t0, f"{label} innovations {tr.worst:.0f}x their predicted "
+                                          f"variance (median NIS over the last "
+                                          f"{self.window_s:g} s, limit {self.ratio_limit:g}x; "
+                                          f"from t = {t0:.0f} s): the solution diverged")
+            rec = st == S_RECOVERED
+            if u not in self._rec_first and np.any(rec):
+                tr.t_rec += t_new[rec].tolist()
+                tr.nis_rec += l_nis[sel][rec].tolist()
+                nr = RECOVERY_LIMIT
+                tt = np.array(tr.t_rec)
+                if tt.size >= nr:
+                    hit = np.flatnonzero(tt[nr - 1:] - tt[:tt.size - nr + 1]
+                                         <= RECOVERY_SPAN * self.window_s)
+                    if hit.size:
+                        a = int(hit[0])
+                        nmax = float(np.max(tr.nis_rec[a:a + nr]))
+                        msg = (f"{label} innovations left their predicted variance {nr} times "
+                               f"within {tt[a + nr - 1] - tt[a]:.0f} s (covariance recoveries "
+                               f"at t = " + ", ".join(f"{x:.0f}" for x in tt[a:a + nr])
+                               + f" s, NIS up to {nmax:.3g}): the solution diverged "
+                               f"repeatedly")
+                        self._rec_first[u] = (float(tt[a + nr - 1]), msg)
+
+    def ok_at(self, out_t: np.ndarray) -> np.ndarray:
+        """(N_out,) bool: the output epochs ``out_t`` (s) that no monitored kind flags."""
+        ok = np.ones(out_t.size, dtype=bool)
+        for tr in self.tracks.values():
+            if tr.t.size == 0:
+                continue
+            idx = np.searchsorted(tr.t, out_t, side="right") - 1
+            fresh = (idx >= 0) & (out_t - tr.t[np.maximum(idx, 0)] <= self.window_s)
+            ii = np.maximum(idx, 0)
+            ok &= ~(fresh & (tr.bad[ii] | (tr.run[ii] >= STREAK_INVALID)))
+        return ok
+
+    @property
+    def reason(self) -> str | None:
+        """The earliest failure so far (NIS window or repeated recoveries), None if none."""
+        cands = [*self._nis_first.values(), *self._rec_first.values()]
+        return min(cands, key=lambda c: c[0])[1] if cands else None
 
 
 def build_result(out: tuple[Any, ...], lay: Any, cfg: Any, Tb: np.ndarray, init: Any,
                  detector: str, notes: list[str], kinds: tuple[tuple[str, int], ...],
-                 monitor: tuple[bool, ...] = ()) -> NavResult:
-    """The NavResult of the compiled loop's output ``out`` (private to :func:`.ekf.run`).
+                 monitor: ConsistencyMonitor, t_init: float | None = None,
+                 before: tuple[int, int] = (0, 0)) -> NavResult:
+    """The NavResult of the compiled loop's output ``out`` (private to
+    :mod:`.session`): output epochs of one chunk, the update log of the run so far.
 
     ``kinds``: (name, nominal dof) of every registered unit, in kind-code order; ``monitor``:
-    per unit, whether it feeds the consistency verdict (:func:`consistency`).
+    the consistency test, fed with the log up to the end of the chunk; ``t_init`` the
+    initial epoch (s); ``before``: invalid and all output epochs of the earlier chunks (for
+    the run's note).
     """
     (o_t, o_nav, o_sens, o_pd, o_blk, o_bvar, o_flag, l_t, l_kind, l_nis, l_dof, l_st, l_w,
      skipped, t_head) = out
@@ -372,12 +446,12 @@ def build_result(out: tuple[Any, ...], lay: Any, cfg: Any, Tb: np.ndarray, init:
         ge, sge = o_sens[:, lay.g0 - 9:lay.g0 - 6], sd[:, lay.g0:lay.g0 + 3]
         pge = o_blk[:, 3]
     heading_valid = (o_flag & 1) != 0
-    ok, reason = consistency(o_t, l_t, l_kind, l_nis, l_dof, l_st, kinds, monitor,
-                             float(cfg.consistency_window_s), float(cfg.consistency_nis_ratio))
+    ok, reason = monitor.ok_at(o_t), monitor.reason
     sig_h = np.hypot(sd[:, 0], sd[:, 1])
     valid = heading_valid & ok & (sig_h <= cfg.sigma_pos_limit)
-    if not valid.all():
-        notes.append(f"valid: {int(np.sum(~valid))} of {valid.size} output epochs flagged "
+    n_bad, n_all = before[0] + int(np.sum(~valid)), before[1] + valid.size
+    if n_bad:
+        notes.append(f"valid: {n_bad} of {n_all} output epochs flagged "
                      f"invalid (heading unknown, inconsistent GNSS innovations, a rejection "
                      f"streak or horizontal sigma > {cfg.sigma_pos_limit:g} m)")
     if reason is not None:
@@ -392,7 +466,8 @@ def build_result(out: tuple[Any, ...], lay: Any, cfg: Any, Tb: np.ndarray, init:
         heading_valid=heading_valid, static=(o_flag & 2) != 0, P_diag=o_pd,
         states=lay.states, stats=tuple(stats), update_time=l_t, update_kind=l_kind,
         update_nis=l_nis, update_dof=l_dof, update_status=l_st, init_method=init.method,
-        init_time=float(o_t[0]), heading_time=None if math.isnan(t_head) else float(t_head),
+        init_time=float(o_t[0] if t_init is None else t_init),
+        heading_time=None if math.isnan(t_head) else float(t_head),
         static_detector=detector, warnings=tuple(notes), layout=cfg.layout,
         body_frame=cfg.body_frame, gnss_error=ge, sigma_gnss_error=sge, P_gnss_error=pge,
         update_scale=l_w, valid=valid, consistent=reason is None, failure_reason=reason)

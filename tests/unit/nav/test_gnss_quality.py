@@ -15,7 +15,7 @@ import pytest
 
 from imunoise.errors import InputError
 from imunoise.nav import config, io
-from imunoise.nav.filter import ekf
+from imunoise.nav.filter import ekf, session
 from imunoise.nav.inputs import GnssInput, GnssSigmaFloor
 from imunoise.nav.measurements.kinds import gnss_position, gnss_velocity
 from imunoise.simulate import drive as drv
@@ -137,13 +137,13 @@ def _run(p: dict[str, Any], gnss: GnssInput, monkeypatch: pytest.MonkeyPatch,
          **cfg: Any) -> tuple[Any, Any]:
     """The run and the RunContext its units were prepared with."""
     seen: dict[str, Any] = {}
-    plan = ekf._plan
+    plan = session._plan
 
     def spy(units: Any, rc: Any, n: int) -> Any:
         seen["rc"] = rc
         return plan(units, rc, n)
 
-    monkeypatch.setattr(ekf, "_plan", spy)
+    monkeypatch.setattr(session, "_plan", spy)
     c = dataclasses.replace(p["cfg"], **cfg)
     res = ekf.run(p["inputs"].imu, p["model"], c, gnss, p["inputs"].wheels, p["init"])
     return res, seen["rc"]
