@@ -15,4 +15,6 @@ reference
     A high-order reference strapdown integrator used to verify the generator.
 sensors, scenario, drive
     IMU, GNSS, wheel-speed and steering-angle readings of a drive; scenario TOML files.
+vibration
+    Engine and road vibration at the IMU (exact interval means of sinusoids).
 """

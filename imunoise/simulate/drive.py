@@ -36,12 +36,18 @@ in degrees, or lossless shortest round-trip decimals with ``digits=None``: see
     ω_ib_b and f_b.
 ``drive.json``
     Scenario, seed, noise model, the drawn sensor constants (turn-on biases, scale factors),
-    vehicle geometry, lever arms, sensor options and the column list of every file.
+    vehicle geometry, lever arms, sensor options and the column list of every file; and
+    ``"nav"``: what a filter must be told beyond the geometry — the IMU ``mounting`` (axes,
+    rpy in deg, ``imu_time_offset_s = −stamp_delay``, the convention of
+    :mod:`imunoise.nav.mounting`: ``t_true = t_file + offset``, ``v_b = C_bs v_s``) and
+    ``gnss_sigma_scale = 1 / reported_sigma_scale``. :func:`nav_toml` turns it into nav TOML
+    text (``imunoise navigate --config``).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import tomllib
 from collections.abc import Sequence
@@ -61,7 +67,7 @@ from imunoise.simulate.scenario import DriveConfig
 from imunoise.simulate.trajectory import Truth, simulate_trajectory
 
 __all__ = ["ANGLE_DIGITS", "DIGITS", "FILES", "SENSOR_STREAMS", "Drive", "load_noise_model",
-           "simulate_drive", "write_drive"]
+           "nav_declarations", "nav_toml", "simulate_drive", "write_drive"]
 
 #: Spawn key of each sensor's SeedSequence (fixed: never renumber, only append).
 SENSOR_STREAMS: dict[str, int] = {"imu": 0, "gnss": 1, "wheels": 2}
@@ -134,8 +140,11 @@ class Drive:
                 "wheel_centres_from_imu_b_m_level": {
                     k: (np.array(w) - arm).tolist() for k, w in wheels_f.items()},
             },
+            "nav": nav_declarations(self.config),
             "frames": {
                 "body": "b: x forward, y left, z up (vehicle); IMU point P",
+                "imu": "s: the IMU's own axes, v_b = C_bs v_s (config.imu.C_bs; identity "
+                       "without a mounting); imu.csv is in s",
                 "frame_0": "ENU tangent frame at the origin (Earth-fixed); e, n, u of truth.csv",
                 "local": "ENU frame at the point itself (P for truth, the antenna for gnss)",
                 "attitude": "C_nb = Rz(yaw) Ry(pitch) Rx(roll) w.r.t. the local ENU frame; yaw "
@@ -143,6 +152,52 @@ class Drive:
                 "time": "s from the start of the drive (start of static_start)",
             },
         }
+
+
+def nav_declarations(config: DriveConfig) -> dict[str, Any]:
+    """What a navigation filter must be told about a drive beyond its geometry (JSON-ready).
+
+    ``mounting``: the :class:`~imunoise.nav.mounting.Mounting` that undoes the IMU's rotation
+    and stamp delay (``axes``, ``rpy_deg``, ``imu_time_offset_s = −stamp_delay``,
+    ``gnss_time_offset_s`` 0, ``body_frame`` "flu", ``C_bs``); ``gnss_sigma_scale``: the factor
+    that turns the receiver's reported σ into the true one (``1 / reported_sigma_scale``).
+    """
+    imu = config.imu
+    m = imu.mounting()
+    rpy = None if imu.mounting_rpy is None else [math.degrees(x) for x in imu.mounting_rpy]
+    return {
+        "mounting": {"axes": imu.mounting_axes, "rpy_deg": rpy,
+                     "imu_time_offset_s": m.imu_time_offset_s,
+                     "gnss_time_offset_s": m.gnss_time_offset_s, "body_frame": m.body_frame,
+                     "C_bs": [[float(x) for x in r] for r in m.C_bs]},
+        "gnss_sigma_scale": 1.0 / config.gnss.reported_sigma_scale,
+        "note": "nav TOML: gnss_sigma_scale and [mounting] axes / rpy_deg / imu_time_offset_s "
+                "(t_true = t_file + offset, v_b = C_bs v_s; imunoise.nav.mounting)",
+    }
+
+
+def nav_toml(doc: Any) -> str:
+    """Nav TOML text (``gnss_sigma_scale`` and a ``[mounting]`` table) declaring what a drive's
+    ``"nav"`` block says: ``doc`` is a parsed ``drive.json``, its ``"nav"`` block, or a
+    :class:`Drive`. Merge it with the geometry of ``--drive-json`` (``imunoise navigate
+    --drive-json drive.json --config nav.toml``)."""
+    if isinstance(doc, Drive):
+        nav = nav_declarations(doc.config)
+    elif isinstance(doc, dict) and "nav" in doc:
+        nav = doc["nav"]
+    elif isinstance(doc, dict) and "mounting" in doc:
+        nav = doc
+    else:
+        raise InputError("nav_toml: expected a Drive, a drive.json document or its 'nav' block")
+    m = nav["mounting"]
+    lines = [f"gnss_sigma_scale = {float(nav['gnss_sigma_scale'])!r}", "", "[mounting]"]
+    if m.get("axes") is not None:
+        lines.append(f"axes = {json.dumps(str(m['axes']))}")
+    if m.get("rpy_deg") is not None:
+        lines.append("rpy_deg = [" + ", ".join(repr(float(x)) for x in m["rpy_deg"]) + "]")
+    lines.append(f"imu_time_offset_s = {float(m['imu_time_offset_s'])!r}")
+    lines.append(f"gnss_time_offset_s = {float(m.get('gnss_time_offset_s', 0.0))!r}")
+    return "\n".join(lines) + "\n"
 
 
 def _seed(seed: Any) -> int:
@@ -257,13 +312,26 @@ def _imu_table(drive: Drive) -> tuple[list[str], list[str], np.ndarray]:
     rate = imu.output == "rate"
     what = ("mean angular rate" if rate else "angle increment", "mean specific force" if rate
             else "velocity increment")
+    o = imu.options
+    C = o.C_bs
+    axes = ("body frame b: x forward, y left, z up (vehicle)" if np.array_equal(C, np.eye(3))
+            else "IMU axes s (mounting " + (o.mounting_axes or "") +
+            ("" if o.mounting_rpy is None else " tilted rpy " + ", ".join(
+                f"{math.degrees(x):g}" for x in o.mounting_rpy) + " deg") +
+            "): v_b = C_bs v_s, C_bs = " + repr(np.round(C, 9).tolist()) +
+            "; body b: x forward, y left, z up")
     comments = [*_provenance(drive),
-                "body frame b: x forward, y left, z up (vehicle); IMU point P at "
+                f"{axes}; IMU point P at "
                 f"{list(sc.vehicle.lever_arm_b)} m from the front-axle centre (body axes)",
                 f"sample k covers (t_k - {tau}, t_k]: gyro = {what[0]} of b w.r.t. inertial "
                 f"space ({imu.units[0]}), accel = {what[1]} at P ({imu.units[1]}, +g up at rest)",
                 "Earth rotation " + ("included" if sc.earth_rotation else
                                      "NOT included (frame 0 treated as inertial)")]
+    if o.stamp_delay != 0.0:
+        comments.append(f"time stamps late by {o.stamp_delay:g} s (t_file = t_true + "
+                        f"{o.stamp_delay:g}; imu_time_offset_s = {-o.stamp_delay:g})")
+    if o.vibration is not None:
+        comments.append("engine/road vibration included (drive.json config.imu.vibration)")
     names = [f"{c} [{imu.units[0] if i < 3 else imu.units[1]}]"
              for i, c in enumerate(imu.columns)]
     return comments, ["time [s]", *names], np.column_stack([imu.time, imu.gyro, imu.accel])
@@ -281,6 +349,12 @@ def _gnss_table(drive: Drive, g: sensors.GnssData) -> tuple[list[str], list[str]
                 if o.velocity else "no velocity solution",
                 "outages (s, no fixes inside): " + (", ".join(f"[{a:g}, {b:g}]"
                                                               for a, b in o.outages) or "none")]
+    if o.reported_sigma_scale != 1.0:
+        comments.append(f"sigma_*: reported = {o.reported_sigma_scale:g} x the true error sigma "
+                        "(an optimistic receiver)")
+    if o.outlier_windows and o.outlier_m > 0.0:
+        comments.append(f"outliers: +{o.outlier_m:g} m horizontal, random direction, in "
+                        + ", ".join(f"[{a:g}, {b:g}]" for a, b in o.outlier_windows) + " s")
     cols = ["time [s]", "lat [deg]", "lon [deg]", "h [m]", "sigma_e [m]", "sigma_n [m]",
             "sigma_u [m]"]
     parts = [g.time, np.degrees(g.lat), np.degrees(g.lon), g.h, g.sigma_enu]

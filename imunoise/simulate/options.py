@@ -13,11 +13,15 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
+import numpy as np
+
 from imunoise.errors import InputError
+from imunoise.nav.mounting import Mounting
 from imunoise.simulate.noise import BIAS_INSTABILITY_MODES
+from imunoise.simulate.vibration import Vibration
 
 __all__ = ["BIAS_INSTABILITY_MODES", "IMU_OUTPUTS", "WHEEL_NAMES", "GnssOptions", "ImuOptions",
-           "WheelOptions", "check_bool", "check_number"]
+           "Vibration", "WheelOptions", "check_bool", "check_number"]
 
 #: Output kinds of the simulated IMU.
 IMU_OUTPUTS: tuple[str, ...] = ("rate", "increment")
@@ -64,18 +68,18 @@ def _vector(name: str, value: Any, n: int) -> tuple[float, ...]:
     return tuple(check_number(f"{name}[{i}]", v) for i, v in enumerate(items))
 
 
-def _outages(value: Any) -> tuple[tuple[float, float], ...]:
+def _outages(value: Any, name: str = "outages") -> tuple[tuple[float, float], ...]:
     if isinstance(value, str | bytes):
-        raise InputError(f"outages: expected a list of [t0, t1] pairs (s), got {value!r}")
+        raise InputError(f"{name}: expected a list of [t0, t1] pairs (s), got {value!r}")
     try:
         items = tuple(value)
     except TypeError:
-        raise InputError(f"outages: expected a list of [t0, t1] pairs (s), got {value!r}") from None
+        raise InputError(f"{name}: expected a list of [t0, t1] pairs (s), got {value!r}") from None
     out = []
     for i, w in enumerate(items):
-        t0, t1 = _vector(f"outages[{i}]", w, 2)
+        t0, t1 = _vector(f"{name}[{i}]", w, 2)
         if t1 < t0:
-            raise InputError(f"outages[{i}]: end {t1:g} s is before the start {t0:g} s")
+            raise InputError(f"{name}[{i}]: end {t1:g} s is before the start {t0:g} s")
         out.append((t0, t1))
     return tuple(out)
 
@@ -94,12 +98,29 @@ class ImuOptions:
         Draw and apply the model's scale-factor errors.
     bias_instability : {"auto", "flicker", "model"}
         How B is realised by the noise generator.
+    stamp_delay : float
+        The IMU's time stamps are late by this, s: a sample of the truth at t is stamped
+        ``t + stamp_delay`` (< 0: early). A filter undoes it with the
+        :class:`~imunoise.nav.mounting.Mounting` offset ``imu_time_offset_s = −stamp_delay``
+        (``t_true = t_file + offset``).
+    mounting_axes : str, optional
+        Where the IMU x, y, z axes point in the vehicle, e.g. ``"x-back,y-right,z-up"``
+        (:func:`imunoise.nav.mounting.axes_matrix`); None: along the body axes.
+    mounting_rpy : (3,) rad, optional
+        Tilt of the IMU case w.r.t. the body after the axis permutation (``C_bs = R(rpy)
+        P(axes)``, :class:`~imunoise.nav.mounting.Mounting`'s convention; ``Rz Ry Rx``).
+    vibration : Vibration, optional
+        Engine and road vibration added (body axes, interval means) before the rotation.
     """
 
     output: str = "rate"
     quantize: bool = True
     scale_factor: bool = True
     bias_instability: Literal["auto", "flicker", "model"] = "auto"
+    stamp_delay: float = 0.0
+    mounting_axes: str | None = None
+    mounting_rpy: Any = None
+    vibration: Vibration | None = None
 
     def __post_init__(self) -> None:
         if self.output not in IMU_OUTPUTS:
@@ -109,14 +130,50 @@ class ImuOptions:
         if self.bias_instability not in BIAS_INSTABILITY_MODES:
             raise InputError(f"bias_instability: expected one of {BIAS_INSTABILITY_MODES}, got "
                              f"{self.bias_instability!r}")
+        object.__setattr__(self, "stamp_delay", check_number("stamp_delay", self.stamp_delay))
+        if self.mounting_rpy is not None:
+            object.__setattr__(self, "mounting_rpy", _vector("mounting_rpy", self.mounting_rpy,
+                                                             3))
+        if self.mounting_axes is not None and not isinstance(self.mounting_axes, str):
+            raise InputError(f"mounting_axes: expected a string such as 'x-back,y-right,z-up', "
+                             f"got {self.mounting_axes!r}")
+        self.mounting()                      # validates the axes (InputError naming them)
+        if self.vibration is not None and not isinstance(self.vibration, Vibration):
+            raise InputError(f"vibration: expected a Vibration or None, got "
+                             f"{type(self.vibration).__name__}")
+
+    def mounting(self) -> Mounting:
+        """The :class:`~imunoise.nav.mounting.Mounting` that undoes this IMU's rotation and time
+        stamps (``imu_time_offset_s = −stamp_delay``; body frame FLU)."""
+        try:
+            return Mounting(rpy=self.mounting_rpy, axes=self.mounting_axes,
+                            imu_time_offset_s=-self.stamp_delay)
+        except InputError as exc:
+            msg = str(exc)
+            for pre, name in (("Mounting.axes: ", "mounting_axes: "),
+                              ("Mounting.rpy: ", "mounting_rpy: ")):
+                if msg.startswith(pre):
+                    raise InputError(name + msg[len(pre):]) from None
+            raise
+
+    @property
+    def C_bs(self) -> np.ndarray:
+        """The IMU → body (FLU) rotation, ``v_b = C_bs v_s`` (identity without a mounting)."""
+        return np.array(self.mounting().C_bs)
 
     def kwargs(self) -> dict[str, Any]:
         """Keyword arguments of ``imu_from_truth``."""
-        return asdict(self)
+        return {f: getattr(self, f) for f in ("output", "quantize", "scale_factor",
+                                              "bias_instability", "stamp_delay",
+                                              "mounting_axes", "mounting_rpy", "vibration")}
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary."""
-        return asdict(self)
+        """JSON-ready dictionary (SI; ``C_bs`` the IMU → body rotation)."""
+        d = self.kwargs()
+        d["mounting_rpy"] = None if self.mounting_rpy is None else list(self.mounting_rpy)
+        d["vibration"] = None if self.vibration is None else self.vibration.to_dict()
+        d["C_bs"] = self.C_bs.tolist()
+        return d
 
 
 @dataclass(frozen=True)
@@ -141,6 +198,15 @@ class GnssOptions:
         Closed time windows [t0, t1], s, without fixes.
     velocity : bool
         Output the velocity solution.
+    reported_sigma_scale : float
+        The σ the receiver reports (the file's ``sigma_*`` columns) are this factor times the
+        true error σ above, > 0 (default 1; 0.5: an optimistic receiver whose errors are 2× its
+        σ, undone by a filter's ``gnss_sigma_scale = 2``).
+    outlier_windows : tuple of (t0, t1)
+        Closed windows [t0, t1], s, in which every fix gets an extra horizontal error of
+        ``outlier_m`` in a random direction (uniform azimuth, drawn per fix).
+    outlier_m : float
+        Magnitude of that extra error, m (>= 0).
     """
 
     enabled: bool = True
@@ -152,6 +218,9 @@ class GnssOptions:
     lever_arm_b: tuple[float, float, float] = (0.0, 0.0, 0.0)
     outages: tuple[tuple[float, float], ...] = field(default=())
     velocity: bool = True
+    reported_sigma_scale: float = 1.0
+    outlier_windows: tuple[tuple[float, float], ...] = field(default=())
+    outlier_m: float = 0.0
 
     def __post_init__(self) -> None:
         check_bool("enabled", self.enabled)
@@ -162,6 +231,13 @@ class GnssOptions:
                                check_number(name, getattr(self, name), nonnegative=True))
         object.__setattr__(self, "lever_arm_b", _vector("lever_arm_b", self.lever_arm_b, 3))
         object.__setattr__(self, "outages", _outages(self.outages))
+        object.__setattr__(self, "reported_sigma_scale",
+                           check_number("reported_sigma_scale", self.reported_sigma_scale,
+                                        positive=True))
+        object.__setattr__(self, "outlier_windows",
+                           _outages(self.outlier_windows, "outlier_windows"))
+        object.__setattr__(self, "outlier_m",
+                           check_number("outlier_m", self.outlier_m, nonnegative=True))
 
     def kwargs(self) -> dict[str, Any]:
         """Keyword arguments of ``gnss_from_truth`` (without ``enabled``)."""
@@ -174,6 +250,7 @@ class GnssOptions:
         d = asdict(self)
         d["lever_arm_b"] = list(self.lever_arm_b)
         d["outages"] = [list(w) for w in self.outages]
+        d["outlier_windows"] = [list(w) for w in self.outlier_windows]
         return d
 
 

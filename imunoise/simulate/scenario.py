@@ -18,6 +18,9 @@ stated otherwise. Every table and key is optional except ``[origin]`` lat/lon an
                                     # spec TOML or an `imunoise analyze --json` document
     static_start_s = 60             # standstill before the first segment (default 60 s)
     static_end_s = 10               # standstill after the last one (default 10 s)
+    initial_speed_kmh = 0.0         # or initial_speed_mps: a moving start (needs
+                                    # static_start_s = 0): at t = 0 the car already drives
+                                    # straight ahead at this speed (lags settled, body level)
 
     [origin]
     lat_deg = 45.0628               # required, geodetic latitude of frame 0, deg (|lat| < 90)
@@ -47,6 +50,29 @@ stated otherwise. Every table and key is optional except ``[origin]`` lat/lon an
     quantize = true                 # apply the model's quantization as a real quantizer
     scale_factor = true             # draw and apply the model's scale-factor errors
     bias_instability = "auto"       # "auto" | "flicker" | "model" (see simulate.noise)
+    stamp_delay_s = 0.0             # the IMU stamps are late by this: the sample of true time
+                                    # t is stamped t + stamp_delay_s (< 0: early); a filter
+                                    # undoes it with imu_time_offset_s = -stamp_delay_s
+    mounting_axes = "x-back,y-right,z-up"   # where the IMU x, y, z axes point in the vehicle
+                                    # (default: along the body axes x fwd, y left, z up)
+    mounting_rpy_deg = [0, 0, 0]    # tilt of the IMU after the axis permutation; together
+                                    # C_bs = Rz Ry Rx (rpy) · P(axes), v_body = C_bs v_imu: the
+                                    # [mounting] axes / rpy_deg of imunoise.nav (same
+                                    # convention, imunoise.nav.mounting); the samples are
+                                    # written in the IMU axes, v_imu = C_bsᵀ v_body
+
+    [imu.vibration]                 # optional engine + road vibration (simulate.vibration):
+                                    # added to ω_ib_b and f_b as exact interval means
+    rpm = 2200                      # engine speed: a constant, or [[t_s, rpm], ...] breakpoints
+                                    # (linear between, held outside), rev/min
+    order = 2.0                     # firing order: firing Hz = order × rpm / 60 (4-cyl 4-stroke)
+    harmonics = [1.0, 0.4, 0.15]    # relative amplitude of 1×, 2×, 3× the firing frequency
+    accel_mps2 = [0.1, 0.1, 0.3]    # fundamental amplitude per body axis (x fwd, y left, z up)
+    gyro_deg_per_s = [0.1, 0.1, 0.05]
+    road_accel_mps2 = [0.05, 0.05, 0.2]   # RMS per body axis of the broadband road noise
+    road_gyro_deg_per_s = [0.05, 0.05, 0.02]
+    road_band_hz = [5.0, 150.0]     # its band (a random-phase multisine)
+    road_tones = 64                 # sinusoids of the multisine
 
     [gnss]
     enabled = true
@@ -58,6 +84,12 @@ stated otherwise. Every table and key is optional except ``[origin]`` lat/lon an
     lever_arm_m = [0.0, 0.0, 1.0]   # antenna relative to the IMU, body frame
     outages = [[300.0, 360.0]]      # closed windows [t0, t1] (s from the drive start) w/o fixes
     velocity = true                 # output the velocity solution
+    reported_sigma_scale = 1.0      # the file's sigma_* = this × the true σ above (0.5: an
+                                    # optimistic receiver, errors 2× the reported σ; a filter
+                                    # undoes it with gnss_sigma_scale = 1 / this)
+    outlier_windows = [[200.0, 205.0]]   # closed windows [t0, t1] (s) of outlier fixes: each
+    outlier_m = 20.0                # fix inside gets an extra horizontal error of this size
+                                    # in a random direction (uniform azimuth, per fix)
 
     [wheels]
     enabled = true
@@ -82,10 +114,15 @@ stated otherwise. Every table and key is optional except ``[origin]`` lat/lon an
 references (the lags of eq. 53 shift the turn in time but keep its integral only when speed and
 steer settle; the sign must be that of ``v̄_S θ̄_S``). Its duration is rounded to IMU steps.
 
-Time in ``outages`` counts from the start of the drive (t = 0 at the start of
-``static_start_s``). Errors are :class:`ScenarioError` (an :class:`~imunoise.errors.InputError`)
-naming the file and the field, e.g. ``urban_block.toml: segment[3].speed_kmh: expected a
-number, got 'fast'``; segment indices are 0-based.
+Time in ``outages``, ``outlier_windows`` and ``rpm`` breakpoints counts from the start of the
+drive (t = 0 at the start of ``static_start_s``), true time (the IMU's ``stamp_delay_s`` shifts
+only its file stamps). ``imunoise simulate drive`` writes what a filter needs to undo the
+mounting, the stamp delay and the reported σ into ``drive.json`` (``"nav"``: the
+``[mounting]`` table and ``gnss_sigma_scale`` of a nav TOML;
+:func:`imunoise.simulate.drive.nav_toml` writes it). Errors are :class:`ScenarioError` (an
+:class:`~imunoise.errors.InputError`) naming the file and the field, e.g.
+``urban_block.toml: segment[3].speed_kmh: expected a number, got 'fast'``; segment indices
+are 0-based.
 """
 
 from __future__ import annotations
@@ -103,6 +140,7 @@ from typing import Any, NoReturn
 
 from imunoise.constants import DEG, STANDARD_GRAVITY
 from imunoise.errors import InputError
+from imunoise.nav.mounting import axes_matrix
 from imunoise.simulate.options import (
     BIAS_INSTABILITY_MODES,
     IMU_OUTPUTS,
@@ -111,6 +149,7 @@ from imunoise.simulate.options import (
     WheelOptions,
 )
 from imunoise.simulate.trajectory import Scenario, Segment, Vehicle
+from imunoise.simulate.vibration import Vibration
 
 __all__ = ["DriveConfig", "ScenarioError", "load_scenario", "loads_scenario", "parse_scenario",
            "scenario_names"]
@@ -261,8 +300,8 @@ class _Reader:
 
 # ----------------------------------------------------------------------------- sections
 
-_TOP = ("name", "description", "noise", "static_start_s", "static_end_s", "origin", "vehicle",
-        "imu", "gnss", "wheels", "segment")
+_TOP = ("name", "description", "noise", "static_start_s", "static_end_s", "initial_speed_kmh",
+        "initial_speed_mps", "origin", "vehicle", "imu", "gnss", "wheels", "segment")
 _ORIGIN = ("lat_deg", "lon_deg", "h_m", "heading_deg")
 #: [vehicle] key → (Vehicle field, factor to SI, or a conversion function).
 _VEHICLE: dict[str, tuple[str, float | Callable[[float], float]]] = {
@@ -279,9 +318,13 @@ _VEHICLE: dict[str, tuple[str, float | Callable[[float], float]]] = {
     "pitch_gradient_deg_per_g": ("pitch_gradient", DEG / STANDARD_GRAVITY),
     "max_steer_deg": ("max_steer", DEG),
 }
-_IMU = ("rate_hz", "output", "earth_rotation", "quantize", "scale_factor", "bias_instability")
+_IMU = ("rate_hz", "output", "earth_rotation", "quantize", "scale_factor", "bias_instability",
+        "stamp_delay_s", "mounting_axes", "mounting_rpy_deg", "vibration")
+_VIBRATION = ("rpm", "order", "harmonics", "accel_mps2", "gyro_deg_per_s", "road_accel_mps2",
+              "road_gyro_deg_per_s", "road_band_hz", "road_tones")
 _GNSS = ("enabled", "rate_hz", "sigma_h_m", "sigma_v_m", "sigma_vel_mps", "correlation_time_s",
-         "lever_arm_m", "outages", "velocity")
+         "lever_arm_m", "outages", "velocity", "reported_sigma_scale", "outlier_windows",
+         "outlier_m")
 _WHEELS = ("enabled", "rate_hz", "sigma_mps", "ticks_per_rev", "radius_scale_error",
            "steer_sigma_deg", "steer_lsb_deg", "signed", "wheels")
 _SEGMENT = ("duration_s", "turn_deg", "speed_kmh", "speed_mps", "steer_deg", "repeat", "note")
@@ -426,13 +469,23 @@ def parse_scenario(doc: Mapping[str, Any], label: str = "<mapping>",
     veh = _vehicle(rd, doc)
     ti = rd.table(doc, "imu", _IMU)
     rate = rd.number(ti, "rate_hz", "imu", 200.0, positive=True)
+    axes = rd.string(ti, "mounting_axes", "imu", None)
+    if axes is not None:
+        try:
+            axes_matrix(axes)
+        except InputError as exc:
+            rd.fail("imu.mounting_axes", str(exc))
+    rpy = (tuple(x * DEG for x in rd.numbers(ti, "mounting_rpy_deg", "imu", 3, (0, 0, 0)))
+           if "mounting_rpy_deg" in ti else None)
     try:
         imu = ImuOptions(
             output=str(rd.string(ti, "output", "imu", "rate", IMU_OUTPUTS)),
             quantize=rd.boolean(ti, "quantize", "imu", True),
             scale_factor=rd.boolean(ti, "scale_factor", "imu", True),
             bias_instability=rd.string(ti, "bias_instability", "imu", "auto",
-                                       BIAS_INSTABILITY_MODES))  # type: ignore[arg-type]
+                                       BIAS_INSTABILITY_MODES),  # type: ignore[arg-type]
+            stamp_delay=rd.number(ti, "stamp_delay_s", "imu", 0.0),
+            mounting_axes=axes, mounting_rpy=rpy, vibration=_vibration(rd, ti))
     except ScenarioError:
         raise
     except InputError as exc:  # pragma: no cover - every field is checked above
@@ -444,10 +497,19 @@ def parse_scenario(doc: Mapping[str, Any], label: str = "<mapping>",
         v = rd.number(doc, key, "", default, nonnegative=True)
         _whole_steps(rd, key, v, rate)
         statics.append(v)
+    v0 = 0.0
+    if "initial_speed_kmh" in doc and "initial_speed_mps" in doc:
+        rd.fail("initial_speed_kmh", "give at most one of initial_speed_kmh, initial_speed_mps")
+    for key, factor in (("initial_speed_kmh", _KMH), ("initial_speed_mps", 1.0)):
+        if key in doc:
+            v0 = rd.number(doc, key, "") * factor
+            if v0 != 0.0 and statics[0] != 0.0:
+                rd.fail(key, f"a moving start needs static_start_s = 0 (got static_start_s = "
+                             f"{statics[0]:g}; the default is 60)")
     segments = _segments(rd, doc, veh, rate)
     try:
         scenario = Scenario(segments, veh, (lat * DEG, lon * DEG, h), heading * DEG, rate,
-                            earth_rotation, statics[0], statics[1])
+                            earth_rotation, statics[0], statics[1], v0)
     except InputError as exc:
         rd.fail("scenario", str(exc))
     if scenario.duration > MAX_DURATION_S:
@@ -465,25 +527,37 @@ def _divides(rd: _Reader, fld: str, sub: float, rate: float) -> None:
                      f"{ratio:.6g})")
 
 
+def _windows(rd: _Reader, t: Mapping[str, Any], key: str, duration: float
+             ) -> tuple[tuple[float, float], ...]:
+    """``gnss.<key>``: a list of closed windows [t0, t1], s, 0 <= t0 <= t1, t0 in the drive."""
+    raw = t.get(key, [])
+    if not isinstance(raw, list):
+        rd.fail(f"gnss.{key}", f"expected a list of [t0, t1] pairs (s), got {raw!r}")
+    out = []
+    for i, w in enumerate(raw):
+        fld = f"gnss.{key}[{i}]"
+        if not isinstance(w, list) or len(w) != 2:
+            rd.fail(fld, f"expected [t0, t1] in s, got {w!r}")
+        t0, t1 = rd.numbers({key: w}, key, "gnss", 2, (0.0, 0.0))
+        if not 0.0 <= t0 <= t1:
+            rd.fail(fld, f"expected 0 <= t0 <= t1 (s), got [{t0:g}, {t1:g}]")
+        if t0 > duration:
+            rd.fail(fld, f"starts at {t0:g} s, after the end of the drive ({duration:g} s)")
+        out.append((t0, t1))
+    return tuple(out)
+
+
 def _gnss(rd: _Reader, doc: Mapping[str, Any], rate: float, duration: float) -> GnssOptions:
     t = rd.table(doc, "gnss", _GNSS)
     d = GnssOptions()
     sub = rd.number(t, "rate_hz", "gnss", d.rate_hz, positive=True)
     _divides(rd, "gnss.rate_hz", sub, rate)
-    raw = t.get("outages", [])
-    if not isinstance(raw, list):
-        rd.fail("gnss.outages", f"expected a list of [t0, t1] pairs (s), got {raw!r}")
-    outages = []
-    for i, w in enumerate(raw):
-        fld = f"gnss.outages[{i}]"
-        if not isinstance(w, list) or len(w) != 2:
-            rd.fail(fld, f"expected [t0, t1] in s, got {w!r}")
-        t0, t1 = rd.numbers({"outages": w}, "outages", "gnss", 2, (0.0, 0.0))
-        if not 0.0 <= t0 <= t1:
-            rd.fail(fld, f"expected 0 <= t0 <= t1 (s), got [{t0:g}, {t1:g}]")
-        if t0 > duration:
-            rd.fail(fld, f"starts at {t0:g} s, after the end of the drive ({duration:g} s)")
-        outages.append((t0, t1))
+    outages = _windows(rd, t, "outages", duration)
+    outliers = _windows(rd, t, "outlier_windows", duration)
+    outlier_m = rd.number(t, "outlier_m", "gnss", 0.0, nonnegative=True)
+    if outliers and outlier_m == 0.0:
+        rd.fail("gnss.outlier_m", "outlier_windows are given but outlier_m is 0 (missing?): "
+                                  "give the outlier magnitude in m")
     try:
         return GnssOptions(
             enabled=rd.boolean(t, "enabled", "gnss", True), rate_hz=sub,
@@ -495,11 +569,67 @@ def _gnss(rd: _Reader, doc: Mapping[str, Any], rate: float, duration: float) -> 
             correlation_time=rd.number(t, "correlation_time_s", "gnss", d.correlation_time,
                                        nonnegative=True),
             lever_arm_b=rd.numbers(t, "lever_arm_m", "gnss", 3, d.lever_arm_b),  # type: ignore
-            outages=tuple(outages), velocity=rd.boolean(t, "velocity", "gnss", True))
+            outages=outages, velocity=rd.boolean(t, "velocity", "gnss", True),
+            reported_sigma_scale=rd.number(t, "reported_sigma_scale", "gnss", 1.0,
+                                           positive=True),
+            outlier_windows=outliers, outlier_m=outlier_m)
     except ScenarioError:
         raise
     except InputError as exc:  # pragma: no cover - every field is checked above
         raise ScenarioError(f"{rd.label}: gnss.{exc}") from None
+
+
+def _vibration(rd: _Reader, ti: Mapping[str, Any]) -> Vibration | None:
+    """``[imu.vibration]`` → :class:`Vibration` (None when the table is absent)."""
+    if "vibration" not in ti:
+        return None
+    fld = "imu.vibration"
+    t = rd.table(ti, "vibration", _VIBRATION, fld)
+    raw = t.get("rpm", 2000.0)
+    rpm: Any
+    if isinstance(raw, list):
+        if not raw:
+            rd.fail(f"{fld}.rpm", "expected a number or a list of [t_s, rpm] pairs, got []")
+        pts: list[tuple[float, float]] = []
+        for i, p in enumerate(raw):
+            if not isinstance(p, list) or len(p) != 2:
+                rd.fail(f"{fld}.rpm[{i}]", f"expected [t_s, rpm], got {p!r}")
+            tt, r = rd.numbers({"rpm": p}, "rpm", fld, 2, (0.0, 0.0))
+            if r < 0.0:
+                rd.fail(f"{fld}.rpm[{i}]", f"the rpm must be >= 0, got {r!r}")
+            if pts and tt <= pts[-1][0]:
+                rd.fail(f"{fld}.rpm[{i}]", f"times must increase, got {tt:g} s after "
+                                           f"{pts[-1][0]:g} s")
+            pts.append((tt, r))
+        rpm = tuple(pts)
+    else:
+        rpm = rd.number(t, "rpm", fld, 2000.0, nonnegative=True)
+    h = t.get("harmonics", [1.0])
+    if not isinstance(h, list) or not h:
+        rd.fail(f"{fld}.harmonics", f"expected a non-empty list of relative amplitudes, got {h!r}")
+    harmonics = rd.numbers(t, "harmonics", fld, len(h), ())
+    if min(harmonics) < 0.0:
+        rd.fail(f"{fld}.harmonics", f"relative amplitudes must be >= 0, got {list(harmonics)}")
+    vec: dict[str, tuple[float, ...]] = {}
+    for key, factor in (("accel_mps2", 1.0), ("gyro_deg_per_s", DEG),
+                        ("road_accel_mps2", 1.0), ("road_gyro_deg_per_s", DEG)):
+        v = rd.numbers(t, key, fld, 3, (0.0, 0.0, 0.0))
+        if min(v) < 0.0:
+            rd.fail(f"{fld}.{key}", f"amplitudes must be >= 0, got {list(v)}")
+        vec[key] = tuple(x * factor for x in v)
+    band = rd.numbers(t, "road_band_hz", fld, 2, (5.0, 150.0))
+    if not 0.0 < band[0] < band[1]:
+        rd.fail(f"{fld}.road_band_hz", f"expected 0 < f_lo < f_hi, got {list(band)}")
+    try:
+        return Vibration(rpm=rpm, order=rd.number(t, "order", fld, 2.0, positive=True),
+                         harmonics=harmonics, accel=vec["accel_mps2"],
+                         gyro=vec["gyro_deg_per_s"], road_accel=vec["road_accel_mps2"],
+                         road_gyro=vec["road_gyro_deg_per_s"], road_band_hz=band,
+                         road_tones=rd.integer(t, "road_tones", fld, 64, 1))
+    except ScenarioError:
+        raise
+    except InputError as exc:  # pragma: no cover - every field is checked above
+        raise ScenarioError(f"{rd.label}: {fld}.{exc}") from None
 
 
 def _wheels(rd: _Reader, doc: Mapping[str, Any], rate: float) -> WheelOptions:

@@ -19,6 +19,14 @@ IMU (:func:`imu_from_truth`)
     "increment"`` gives ``y_k · τ_s`` (rad, m/s). The drawn b_0 and s are kept in
     :attr:`ImuData.constants`.
 
+    Installation effects, in this order: an engine/road vibration (:mod:`imunoise.simulate.
+    vibration`, exact interval means, body axes) is added to x_k; a mounting rotates x_k into
+    the IMU's own axes, ``x_s = C_bsᵀ x_b`` (``C_bs = R(rpy) P(axes)``, the convention of
+    :mod:`imunoise.nav.mounting`), before the sensor errors, which belong to those axes; a
+    stamp delay d writes the sample of true time t_k with the stamp ``t_k + d``.
+    ``ImuOptions.mounting()`` is the :class:`~imunoise.nav.mounting.Mounting` that undoes the
+    rotation and the delay (``imu_time_offset_s = −d``).
+
 GNSS (:func:`gnss_from_truth`)
     Fixes at the IMU epochs t = j / rate_hz, except in the outage windows. The antenna sits at
     ``r_A = r_P + C_eb r_b`` (``r_b`` the lever arm in the body frame, ``C_eb = C_e0 C_0b``) and
@@ -26,6 +34,9 @@ GNSS (:func:`gnss_from_truth`)
     Earth-fixed frame 0, i.e. ω_eb_b), expressed in the local ENU frame at the antenna. Errors are
     drawn in that local ENU frame (m) and added in ECEF (``r_e + C_e_enu n``), so the
     conversion to lat/lon/h uses the exact radii through :func:`~imunoise.geo.earth.ecef_to_lla`.
+    An optimistic receiver reports ``reported_sigma_scale`` × the true σ; in the
+    ``outlier_windows`` every fix gets an extra horizontal error of ``outlier_m`` in a random
+    direction (uniform azimuth per fix).
 
 Wheels (:func:`wheels_from_truth`)
     A wheel speed sample is the average wheel-centre speed over its interval (t_{j−1}, t_j],
@@ -53,6 +64,7 @@ from imunoise.errors import InputError
 from imunoise.geo import earth
 from imunoise.noise import models
 from imunoise.simulate import noise as _noise
+from imunoise.simulate import vibration as _vib
 from imunoise.simulate.options import (
     WHEEL_NAMES,
     GnssOptions,
@@ -169,6 +181,15 @@ class ImuData:
         The noise model's source (``"ideal"`` without a model).
     constants : ImuConstants or None
         The drawn turn-on biases and scale factors (None for an ideal sensor).
+    options : ImuOptions
+        The options used (mounting, stamp delay, vibration included).
+    vibration : dict or None
+        The drawn vibration phases and road frequencies (None without vibration).
+
+    With a mounting (``options.mounting_axes`` / ``mounting_rpy``) ``gyro`` and ``accel`` are
+    in the IMU's own axes s, ``v_s = C_bsᵀ v_b``; with ``options.stamp_delay`` the ``time``
+    stamps are ``t_true + stamp_delay``. ``options.mounting()`` is the
+    :class:`~imunoise.nav.mounting.Mounting` that undoes both.
     """
 
     time: np.ndarray
@@ -179,6 +200,8 @@ class ImuData:
     units: tuple[str, str]
     source: str
     constants: ImuConstants | None = None
+    options: ImuOptions = field(default_factory=ImuOptions)
+    vibration: dict[str, Any] | None = None
 
     @property
     def columns(self) -> tuple[str, ...]:
@@ -191,13 +214,17 @@ class ImuData:
         """Metadata (no samples), JSON-ready."""
         return {"output": self.output, "rate_hz": self.rate_hz, "n_samples": int(self.time.size),
                 "units": {"gyro": self.units[0], "accel": self.units[1]}, "source": self.source,
-                "constants": None if self.constants is None else self.constants.to_dict()}
+                "constants": None if self.constants is None else self.constants.to_dict(),
+                "options": self.options.to_dict(), "vibration_drawn": self.vibration}
 
 
 def imu_from_truth(truth: TruthLike, model: models.NoiseModel | None,
                    rng: np.random.Generator, *, output: str = "rate", quantize: bool = True,
                    scale_factor: bool = True,
-                   bias_instability: Literal["auto", "flicker", "model"] = "auto") -> ImuData:
+                   bias_instability: Literal["auto", "flicker", "model"] = "auto",
+                   stamp_delay: float = 0.0, mounting_axes: str | None = None,
+                   mounting_rpy: Any = None,
+                   vibration: _vib.Vibration | None = None) -> ImuData:
     """IMU samples of a drive (see the module docstring for the error model).
 
     Parameters
@@ -207,8 +234,8 @@ def imu_from_truth(truth: TruthLike, model: models.NoiseModel | None,
     model : NoiseModel or None
         Error model of the six axes; None: an ideal sensor (the interval means exactly).
     rng : numpy.random.Generator
-        Source of every random number (three child generators are spawned: turn-on biases,
-        scale factors, noise).
+        Source of every random number (four child generators are spawned: turn-on biases,
+        scale factors, noise, vibration).
     output : {"rate", "increment"}
         Mean rates (rad/s, m/s²) or increments (rad, m/s). Ideal increments are the truth's
         ``delta_theta_b``, ``delta_v_b`` themselves.
@@ -218,30 +245,57 @@ def imu_from_truth(truth: TruthLike, model: models.NoiseModel | None,
         Draw and apply the scale-factor errors.
     bias_instability : {"auto", "flicker", "model"}
         How B is realised (see :class:`~imunoise.simulate.noise.NoiseGenerator`).
+    stamp_delay : float
+        Stamps ``t + stamp_delay`` on the sample of true time t, s.
+    mounting_axes, mounting_rpy : optional
+        IMU axes w.r.t. the body (:class:`~imunoise.simulate.options.ImuOptions`): the
+        samples are written in the IMU axes, ``v_s = C_bsᵀ v_b``, before the sensor errors
+        (which belong to the IMU's own axes).
+    vibration : Vibration, optional
+        Engine/road vibration (:mod:`imunoise.simulate.vibration`), added to the body-frame
+        interval means before the rotation.
     """
-    opts = ImuOptions(output, quantize, scale_factor, bias_instability)
+    opts = ImuOptions(output, quantize, scale_factor, bias_instability, stamp_delay,
+                      mounting_axes, mounting_rpy, vibration)
     if model is not None and not isinstance(model, models.NoiseModel):
         raise InputError(f"model: expected a NoiseModel or None, got {type(model).__name__}")
     rate = float(truth.rate_hz)
-    time = np.array(truth.time, dtype=np.float64)
+    t_true = np.asarray(truth.time, dtype=np.float64)
+    time = t_true + opts.stamp_delay if opts.stamp_delay != 0.0 else t_true.copy()
     dtheta = np.asarray(truth.delta_theta_b, dtype=np.float64)
     dv = np.asarray(truth.delta_v_b, dtype=np.float64)
     units = ("rad/s", "m/s^2") if opts.output == "rate" else ("rad", "m/s")
-    if model is None:
+    C_bs = opts.C_bs
+    rotate = not np.array_equal(C_bs, np.eye(3))
+    r_bias, r_scale, r_noise, r_vib = _spawn(rng, 4)
+    drawn = None
+    if model is None and opts.vibration is None and not rotate:
         if opts.output == "rate":
             gyro, accel = dtheta * rate, dv * rate
         else:
             gyro, accel = dtheta.copy(), dv.copy()
         _ro(time, gyro, accel)
-        return ImuData(time, gyro, accel, opts.output, rate, units, "ideal")
-    r_bias, r_scale, r_noise = _spawn(rng, 3)
+        return ImuData(time, gyro, accel, opts.output, rate, units, "ideal", None, opts)
+    x = np.empty((time.size, 6))
+    x[:, :3] = dtheta * rate
+    x[:, 3:] = dv * rate
+    if opts.vibration is not None:
+        vg, va, drawn = _vib.vibration_means(opts.vibration, t_true, rate, r_vib)
+        x[:, :3] += vg
+        x[:, 3:] += va
+    if rotate:                               # body → IMU axes: v_s = C_bsᵀ v_b (row form v C_bs)
+        x[:, :3] = x[:, :3] @ C_bs
+        x[:, 3:] = x[:, 3:] @ C_bs
+    if model is None:
+        if opts.output == "increment":
+            x /= rate
+        gyro, accel = np.ascontiguousarray(x[:, :3]), np.ascontiguousarray(x[:, 3:])
+        _ro(time, gyro, accel)
+        return ImuData(time, gyro, accel, opts.output, rate, units, "ideal", None, opts, drawn)
     axes = (*model.gyro, *model.accel)
     b0 = np.array([a.turn_on_bias or 0.0 for a in axes]) * r_bias.standard_normal(6)
     sf = np.array([a.scale_factor or 0.0 for a in axes]) if opts.scale_factor else np.zeros(6)
     s = sf * r_scale.standard_normal(6)
-    x = np.empty((time.size, 6))
-    x[:, :3] = dtheta * rate
-    x[:, 3:] = dv * rate
     x *= 1.0 + s
     x += b0
     gen = _noise.NoiseGenerator(axes, rate, r_noise, bias_instability=opts.bias_instability,
@@ -255,7 +309,7 @@ def imu_from_truth(truth: TruthLike, model: models.NoiseModel | None,
     gyro, accel = np.ascontiguousarray(x[:, :3]), np.ascontiguousarray(x[:, 3:])
     _ro(time, gyro, accel, b0, s)
     return ImuData(time, gyro, accel, opts.output, rate, units, model.source or "model",
-                   ImuConstants(b0, s))
+                   ImuConstants(b0, s), opts, drawn)
 
 
 # ------------------------------------------------------------------------------------ GNSS
@@ -271,11 +325,12 @@ class GnssData:
     lat, lon, h : ndarray, (M,)
         Measured antenna position: geodetic latitude and longitude, rad; ellipsoidal height, m.
     sigma_enu : ndarray, (M, 3)
-        1-σ of the position error along East, North, Up, m (the fix's own covariance).
+        1-σ of the position error along East, North, Up, m, as the receiver reports it (the
+        fix's own covariance: ``options.reported_sigma_scale`` × the true σ).
     v_enu : ndarray (M, 3) or None
         Measured antenna velocity w.r.t. the Earth in the local ENU frame at the antenna, m/s.
     sigma_v : ndarray (M, 3) or None
-        1-σ of the velocity error, m/s.
+        1-σ of the velocity error, m/s, as reported (scaled like ``sigma_enu``).
     index : ndarray of int, (M,)
         IMU epoch index of each fix.
     true_lla, true_r_e : ndarray, (M, 3)
@@ -283,9 +338,11 @@ class GnssData:
     true_v_enu : ndarray, (M, 3)
         Error-free antenna velocity, local ENU at the antenna, m/s.
     error_enu : ndarray, (M, 3)
-        The drawn position errors, local ENU at the antenna, m.
+        The drawn position errors, local ENU at the antenna, m (outliers included).
     options : GnssOptions
         The options used.
+    outlier : ndarray of bool, (M,)
+        The fix lies in an outlier window (its error includes the ``outlier_m`` offset).
     """
 
     time: np.ndarray
@@ -301,10 +358,12 @@ class GnssData:
     true_v_enu: np.ndarray
     error_enu: np.ndarray
     options: GnssOptions = field(default_factory=GnssOptions)
+    outlier: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     def to_dict(self) -> dict[str, Any]:
         """Metadata (no samples), JSON-ready."""
-        return {"n_fixes": int(self.time.size), **self.options.to_dict()}
+        return {"n_fixes": int(self.time.size), "n_outliers": int(np.sum(self.outlier)),
+                **self.options.to_dict()}
 
 
 def _gm_or_white(n: int, dt: float, sigma: np.ndarray, tau_c: float,
@@ -323,7 +382,8 @@ def gnss_from_truth(truth: TruthLike, rng: np.random.Generator, *, rate_hz: floa
                     sigma_horizontal: float = 0.5, sigma_vertical: float = 1.0,
                     sigma_velocity: float = 0.05, correlation_time: float = 0.0,
                     lever_arm_b: Any = (0.0, 0.0, 0.0), outages: Any = (),
-                    velocity: bool = True) -> GnssData:
+                    velocity: bool = True, reported_sigma_scale: float = 1.0,
+                    outlier_windows: Any = (), outlier_m: float = 0.0) -> GnssData:
     """Loosely-coupled GNSS fixes (position and velocity solutions) of a drive.
 
     Parameters
@@ -350,17 +410,36 @@ def gnss_from_truth(truth: TruthLike, rng: np.random.Generator, *, rate_hz: floa
         Closed windows [t0, t1], s, with no fix.
     velocity : bool
         Also output the velocity solution (else ``v_enu`` and ``sigma_v`` are None).
+    reported_sigma_scale : float
+        The reported σ (``sigma_enu``, ``sigma_v``) are this factor × the true σ above (0.5:
+        an optimistic receiver, errors 2× the reported σ).
+    outlier_windows : sequence of (t0, t1)
+        Closed windows [t0, t1], s: each fix inside gets an extra horizontal error of
+        ``outlier_m`` metres in a random direction (azimuth uniform on [0, 2π), drawn per
+        fix, from a third child generator: the other errors do not change).
+    outlier_m : float
+        Magnitude of the outlier error, m.
     """
     o = GnssOptions(True, rate_hz, sigma_horizontal, sigma_vertical, sigma_velocity,
-                    correlation_time, lever_arm_b, outages, velocity)
+                    correlation_time, lever_arm_b, outages, velocity, reported_sigma_scale,
+                    outlier_windows, outlier_m)
     m = sub_rate(truth, o.rate_hz)
-    r_pos, r_vel = _spawn(rng, 2)
+    r_pos, r_vel, r_out = _spawn(rng, 3)
     t_all = np.asarray(truth.time, dtype=np.float64)
     idx_all = np.arange(0, t_all.size, m)
     sig = np.array([o.sigma_horizontal, o.sigma_horizontal, o.sigma_vertical])
     err_all = _gm_or_white(idx_all.size, m / float(truth.rate_hz), sig, o.correlation_time,
                            r_pos)
     verr_all = r_vel.standard_normal((idx_all.size, 3)) * o.sigma_velocity
+    out_all = np.zeros(idx_all.size, dtype=bool)
+    for t0, t1 in o.outlier_windows:
+        out_all |= (t_all[idx_all] >= t0) & (t_all[idx_all] <= t1)
+    if o.outlier_m > 0.0 and np.any(out_all):
+        az = r_out.uniform(0.0, 2.0 * math.pi, size=idx_all.size)   # one draw per epoch
+        err_all[out_all, 0] += o.outlier_m * np.cos(az[out_all])
+        err_all[out_all, 1] += o.outlier_m * np.sin(az[out_all])
+    else:
+        out_all[:] = False
     keep = np.ones(idx_all.size, dtype=bool)
     for t0, t1 in o.outages:
         keep &= ~((t_all[idx_all] >= t0) & (t_all[idx_all] <= t1))
@@ -381,17 +460,18 @@ def gnss_from_truth(truth: TruthLike, rng: np.random.Generator, *, rate_hz: floa
     r_meas = r_true + np.einsum("kij,kj->ki", c_ea, err)
     lla = earth.ecef_to_lla(r_meas)
     n = idx.size
-    sigma_enu = np.broadcast_to(sig, (n, 3)).copy()
+    sigma_enu = np.broadcast_to(sig * o.reported_sigma_scale, (n, 3)).copy()
     v_meas = sigma_v = None
     if o.velocity:
         v_meas = v_true + verr
-        sigma_v = np.full((n, 3), o.sigma_velocity)
+        sigma_v = np.full((n, 3), o.sigma_velocity * o.reported_sigma_scale)
         _ro(v_meas, sigma_v)
     time = t_all[idx].copy()
     lat, lon, h = (np.ascontiguousarray(lla[:, i]) for i in range(3))
-    _ro(time, lat, lon, h, sigma_enu, idx, lla_true, r_true, v_true, err)
+    outlier = out_all[keep].copy()
+    _ro(time, lat, lon, h, sigma_enu, idx, lla_true, r_true, v_true, err, outlier)
     return GnssData(time, lat, lon, h, sigma_enu, v_meas, sigma_v, idx, lla_true, r_true,
-                    v_true, err, o)
+                    v_true, err, o, outlier)
 
 
 # ---------------------------------------------------------------------------------- wheels

@@ -3,7 +3,9 @@
 :func:`inputs_from_drive` gives the filter inputs (:class:`~imunoise.nav.inputs.ImuInput`,
 :class:`~imunoise.nav.inputs.GnssInput`, :class:`~imunoise.nav.inputs.WheelInput`),
 :func:`truth_from_drive` the :class:`~imunoise.nav.io.TruthTable`, and
-:func:`initial_from_truth` the NED/FRD :class:`~imunoise.nav.strapdown.NavState` at an epoch.
+:func:`initial_from_truth` the NED/FRD :class:`~imunoise.nav.strapdown.NavState` at an epoch,
+and :func:`mounting_from_drive` the :class:`~imunoise.nav.mounting.Mounting` that undoes a
+drive's IMU mounting rotation and stamp delay.
 The simulation layer imports the navigation layer's input types; never the reverse.
 """
 
@@ -18,6 +20,7 @@ from imunoise.errors import InputError
 from imunoise.geo import attitude
 from imunoise.nav.inputs import GnssInput, ImuInput, WheelInput
 from imunoise.nav.io import TruthTable
+from imunoise.nav.mounting import Mounting
 from imunoise.nav.strapdown import NavState
 
 if TYPE_CHECKING:
@@ -25,7 +28,8 @@ if TYPE_CHECKING:
 
 _T_NE = attitude.C_NED_ENU   # v_ned = C_NED_ENU v_enu
 
-__all__ = ["DriveInputs", "initial_from_truth", "inputs_from_drive", "truth_from_drive"]
+__all__ = ["DriveInputs", "initial_from_truth", "inputs_from_drive", "mounting_from_drive",
+           "truth_from_drive"]
 
 
 @dataclass(frozen=True)
@@ -35,7 +39,11 @@ class DriveInputs:
     Attributes
     ----------
     imu : ImuInput
-        IMU samples in the simulator's body frame (FLU; ``NavConfig.body_frame = "flu"``).
+        IMU samples as the drive's ``imu.csv`` holds them: in the simulator's body frame (FLU;
+        ``NavConfig.body_frame = "flu"``) on the true time base unless the scenario declares a
+        mounting or a stamp delay (then in the IMU axes with late stamps:
+        :func:`imunoise.nav.mounting.apply_mounting` with :func:`mounting_from_drive` undoes
+        both).
     gnss : GnssInput or None
         Fixes (antenna lat/lon rad, h m; σ ENU m; velocity ENU m/s when simulated).
     wheels : WheelInput or None
@@ -65,6 +73,15 @@ def inputs_from_drive(drive: Any) -> DriveInputs:
             speed[:, order.index(name)] = w.speed[:, j]
         wheels = WheelInput(w.time, speed, w.steer)
     return DriveInputs(imu, gnss, wheels)
+
+
+def mounting_from_drive(drive: Any) -> Mounting:
+    """The :class:`~imunoise.nav.mounting.Mounting` of a :class:`~imunoise.simulate.drive.Drive`
+    (its ``[imu]`` mounting_axes / mounting_rpy_deg and ``imu_time_offset_s = −stamp_delay``):
+    ``apply_mounting(inputs_from_drive(drive).imu, mounting_from_drive(drive))`` gives the
+    body-frame samples on the true time base (the identity mounting without declarations)."""
+    m: Mounting = drive.config.imu.mounting()
+    return m
 
 
 def truth_from_drive(drive: Any) -> TruthTable:

@@ -79,6 +79,9 @@ Deviations from the notes (and why)
 8. "Static" periods are periods with zero references: after motion, the speed decays as
    ``v e^(−γ_v t)`` (eq. 53) and never reaches exactly 0 (1e-6 of the previous speed after
    ≈ 28 s with the default γ_v). ``static_start`` is exactly at rest.
+9. A moving start (``Scenario.initial_speed`` ≠ 0, ``static_start`` = 0) begins in the steady
+   state of straight driving at that speed (θ_S = 0, ``h = ṙ_F``, body level): the car is
+   taken to have driven so before t_0.
 
 Discontinuities: the first-order lags make v̇_S, θ̇_S — hence r̈_P, ω̇, φ̈, θ̈ and f_b — jump
 where a reference changes (``Truth.breaks``; ω_ib_b and the pose stay continuous).
@@ -272,6 +275,10 @@ class Scenario:
     static_start, static_end : float
         Standstill prepended / appended (speed and steering references 0), s (≥ 0, whole
         number of IMU steps). Defaults 60 s and 10 s.
+    initial_speed : float
+        v_S at t_0, m/s (default 0: the drive starts at rest). Non-zero: a moving start — the
+        car drives straight ahead at this constant speed before t_0 (body level, lags
+        settled, ``h = ṙ_F``) and ``static_start`` must be 0.
     """
 
     segments: tuple[Segment, ...]
@@ -282,6 +289,7 @@ class Scenario:
     earth_rotation: bool = True
     static_start: float = 60.0
     static_end: float = 10.0
+    initial_speed: float = 0.0
 
     def __post_init__(self) -> None:
         segs = self.segments
@@ -314,6 +322,11 @@ class Scenario:
                                  f"vehicle.max_steer = {ms!r} rad")
         _steps("Scenario.static_start", self.static_start, rate, zero_ok=True)
         _steps("Scenario.static_end", self.static_end, rate, zero_ok=True)
+        v0 = _num("Scenario.initial_speed", self.initial_speed)
+        object.__setattr__(self, "initial_speed", v0)
+        if v0 != 0.0 and self.static_start != 0.0:
+            raise InputError(f"Scenario.initial_speed: a moving start ({v0!r} m/s) needs "
+                             f"static_start = 0, got {self.static_start!r} s")
         if self.n_steps == 0:
             raise InputError("Scenario.segments: the scenario has zero duration (no segments "
                              "and no static periods)")
@@ -393,7 +406,8 @@ class Truth:
         Angular rate of the body relative to the Earth (frame 0), body axes (b ω_0b of eq. 43).
     delta_theta_b : (N, 3) rad
         ∫ ω_ib_b dt over (t_k − τ_s, t_k] (ideal gyro increments). Row 0 covers the interval
-        before t_0, with the vehicle at rest.
+        before t_0, with the vehicle at rest (or, with ``Scenario.initial_speed``, driving
+        straight at that constant speed).
     delta_v_b : (N, 3) m/s
         ∫ f_b dt over (t_k − τ_s, t_k] (ideal accelerometer increments); row 0 as above.
     p_F_enu : (N, 3) m
@@ -417,7 +431,8 @@ class Truth:
         Slip angles [FL, FR, BL, BR] (eqs. 45-50; from the rolling direction when reversing).
     breaks : (K,) int
         Epoch indices k at which the references change, so that the rates may jump at t_k
-        (index 0 when the first segment starts at t_0 and is not a standstill); pass it to
+        (index 0 when the first segment starts at t_0 with references other than those before
+        t_0: rest, or the initial speed straight ahead); pass it to
         :func:`imunoise.simulate.reference.integrate_strapdown`.
     scenario : Scenario
         The input.
@@ -489,7 +504,8 @@ def _references(sc: Scenario) -> tuple[Array, Array, Array]:
     vbar = np.repeat(np.array([p[1] for p in pieces]), counts)
     sbar = np.repeat(np.array([p[2] for p in pieces]), counts)
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    prev = [(0.0, 0.0)] + [(p[1], p[2]) for p in pieces[:-1]]  # before t_0: at rest
+    # before t_0: at rest, or straight ahead at the initial speed (a moving start)
+    prev = [(float(sc.initial_speed), 0.0)] + [(p[1], p[2]) for p in pieces[:-1]]
     breaks = [int(k) for k, p, q in zip(starts, pieces, prev, strict=True) if (p[1], p[2]) != q]
     return vbar, sbar, np.array(breaks, dtype=np.int64)
 
@@ -546,6 +562,10 @@ def simulate_trajectory(scenario: Scenario, *, substeps: int = 1) -> Truth:
     p, r_e0, C_e0, w_ie = _params(scenario)
     x0 = np.zeros(_k.NDYN)
     x0[_k.X["psi"]] = float(scenario.heading)
+    v0 = float(scenario.initial_speed)         # moving start: straight, lags settled, h = ṙ_F
+    x0[_k.X["v_S"]] = v0
+    x0[_k.X["h_x"]] = v0 * math.cos(scenario.heading)
+    x0[_k.X["h_y"]] = v0 * math.sin(scenario.heading)
     states, inc, dist, aux = _k.run(x0, vbar, sbar, p, tau, int(substeps))
     return _assemble(scenario, states, inc, dist, aux, breaks, r_e0, C_e0, w_ie, tau)
 
@@ -566,7 +586,8 @@ def _assemble(sc: Scenario, states: Array, inc: Array, dist: Array, aux: Array, 
     f_b = aux[:, A["f_b"]:A["f_b"] + 3]
     w_b = aux[:, A["omega_ib_b"]:A["omega_ib_b"] + 3]
     dth, dv = inc[:, 0:3].copy(), inc[:, 3:6].copy()
-    # row 0: the interval before t_0, at rest (ṙ_P = 0, r̈_P = 0)
+    # row 0: the interval before t_0, at rest or at the constant initial speed (r̈_P = 0; the
+    # Coriolis term of a moving start is in f_b[0] already)
     a0 = aux[0, A["a_P"]:A["a_P"] + 3]
     dth[0] = tau * (C_0b[0].T @ w_ie)
     dv[0] = tau * (f_b[0] - C_0b[0].T @ a0)

@@ -18,7 +18,7 @@ from imunoise.simulate import drive as drv
 from imunoise.simulate import scenario as scn
 from imunoise.simulate.trajectory import simulate_trajectory
 
-BUNDLED = ("highway_tunnel", "parking", "urban_block")
+BUNDLED = ("highway_tunnel", "parking", "real_world", "urban_block")
 
 SHORT = """
 name = "short"
@@ -86,7 +86,7 @@ def test_short_scenario_is_parsed(short: scn.DriveConfig) -> None:
 def test_bundled_scenarios() -> None:
     assert scn.scenario_names() == BUNDLED
     limits = {"urban_block": ((300, 480), (30, 50)), "highway_tunnel": ((300, 600), (100, 130)),
-              "parking": ((120, 180), (3, 10))}
+              "parking": ((120, 180), (3, 10)), "real_world": ((300, 480), (60, 75))}
     for name in BUNDLED:
         cfg = scn.load_scenario(name)
         assert cfg.name == name and cfg.description and cfg.noise == "adis16465-1"
@@ -98,7 +98,10 @@ def test_bundled_scenarios() -> None:
         assert v_lo <= v_max <= v_hi + 0.1, (name, v_max)
         road = np.sum(np.linalg.norm(np.diff(truth.p_enu[:, :2], axis=0), axis=1))
         assert road < 10_000.0, (name, road)               # tangent-plane road: ≲ 10 km
-        assert truth.speed[0] == 0.0 and abs(truth.speed[-1]) < 0.01   # static at both ends
+        if name == "real_world":                            # a moving start
+            assert truth.speed[0] > 10.0 and abs(truth.speed[-1]) < 0.01
+        else:
+            assert truth.speed[0] == 0.0 and abs(truth.speed[-1]) < 0.01   # static at both ends
         if name == "parking":
             assert truth.speed.min() < -0.5                # reversing
             assert np.abs(truth.steer).max() > 0.99 * cfg.scenario.vehicle.max_steer
