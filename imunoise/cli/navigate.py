@@ -73,6 +73,9 @@ def _fmt3(v: Any, scale: float = 1.0, digits: int = 3) -> str:
 
 def navigate(args: argparse.Namespace) -> int:
     """Run the command (``args`` from :func:`add_parser`'s parser); returns the exit status."""
+    from imunoise.nav.filter import warm
+
+    warm.start()  # cold numba cache: compile the filter loop in a second process meanwhile
     from imunoise.nav import evaluate, io
     from imunoise.nav.filter import ekf
     from imunoise.nav.mounting import apply_gnss_offset, apply_mounting
@@ -105,8 +108,9 @@ def navigate(args: argparse.Namespace) -> int:
     result: Any = None
     n_out, t_first = 0, math.nan
     try:
-        for chunk in clock.wrap("filter", ekf.run_stream(imu_chunks, model, cfg, gnss, wheels,
-                                                          initial)):
+        stream = clock.wrap("filter", ekf.run_stream(imu_chunks, model, cfg, gnss, wheels,
+                                                      initial))
+        for chunk in _ahead(stream):
             t2 = time.perf_counter()
             err = evaluate.compare(chunk, truth) if truth is not None else None
             if err is not None:
@@ -155,6 +159,46 @@ def navigate(args: argparse.Namespace) -> int:
         if not allow:
             return EXIT_INCONSISTENT
     return 0
+
+
+def _ahead(it: Any, depth: int = 2) -> Any:
+    """Items of ``it``, produced by a worker thread up to ``depth`` ahead: the filter (whose
+    compiled loop releases the GIL) runs while the caller writes the previous chunk. An
+    exception of the worker is raised here; closing early stops the worker."""
+    import queue
+    import threading
+
+    q: queue.Queue[tuple[str, Any]] = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+
+    def work() -> None:
+        try:
+            for x in it:
+                while not stop.is_set():
+                    try:
+                        q.put(("item", x), timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            q.put(("end", None))
+        except BaseException as exc:  # handed to the consumer
+            q.put(("error", exc))
+
+    th = threading.Thread(target=work, name="imunoise-filter", daemon=True)
+    th.start()
+    try:
+        while True:
+            kind, x = q.get()
+            if kind == "end":
+                break
+            if kind == "error":
+                raise x
+            yield x
+    finally:
+        stop.set()
+        th.join(timeout=5.0)
 
 
 def _valid_fraction(result: Any) -> float | None:

@@ -133,12 +133,14 @@ def concat(parts: Any) -> TrajectoryErrors:
     if not parts or not all(isinstance(p, TrajectoryErrors) for p in parts):
         raise InputError("parts: expected one or more TrajectoryErrors")
     if len(parts) == 1:
-        return parts[0]
+        one: TrajectoryErrors = parts[0]
+        return one
     names = ("time", "err_ned", "err_v_ned", "err_rpy", "err_psi", "nees_pos", "nees_vel",
              "nees_att", "valid")
-    arrays = [np.concatenate([getattr(p, n) for p in parts]) for n in names]
-    return TrajectoryErrors(*arrays, has_velocity=parts[0].has_velocity,
-                            has_attitude=parts[0].has_attitude)
+    a = {n: np.concatenate([getattr(p, n) for p in parts]) for n in names}
+    out: TrajectoryErrors = TrajectoryErrors(**a, has_velocity=parts[0].has_velocity,
+                                             has_attitude=parts[0].has_attitude)
+    return out
 
 
 def errors(result: Any, truth_lla: Any = None, truth_v_ned: Any = None,

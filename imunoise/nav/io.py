@@ -212,12 +212,12 @@ def iter_imu(path: str | os.PathLike[str], *, kind: str | None = None,
                     np.concatenate([held[2], accel]))
             continue
         if held is not None:
-            yield ImuInput(*held, kind=kind)
+            yield ImuInput(held[0], held[1], held[2], kind=kind)
         held = (time, gyro, accel)
     if n_all < 2:
         raise NavFileError(f"{label}: {n_all} IMU sample; at least 2 are needed")
     if held is not None:
-        yield ImuInput(*held, kind=kind)
+        yield ImuInput(held[0], held[1], held[2], kind=kind)
 
 
 # ----------------------------------------------------------------------------------- GNSS

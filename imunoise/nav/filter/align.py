@@ -134,7 +134,8 @@ class StaticDetector:
             covered = hi <= wt.size
             hi = np.minimum(hi, wt.size)
             ok = covered & (hi > lo) & (cm[hi] - cm[lo] == 0)
-            return ok.astype(np.int8)
+            out: np.ndarray = ok.astype(np.int8)
+            return out
         flags = np.zeros(n, dtype=np.int8)
         if self.off or n == 0:
             return flags

@@ -227,7 +227,7 @@ N_CI = 5
 V_PREV_DTH, V_PREV_DV, V_CV_PREV, V_COV_DTH, V_COV_DV = 0, 1, 2, 3, 4
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, static: np.ndarray, kstart: int,
         kofs: int, pos: np.ndarray, v: np.ndarray, q: np.ndarray, sens: np.ndarray,
         P: np.ndarray, lay: np.ndarray, dec: np.ndarray, qs: np.ndarray, qa: np.ndarray,
@@ -245,11 +245,13 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, static: np.ndarray, kst
     # pragma: no cover - compiled
     """The filter loop over one chunk of IMU epochs (module docstring, :mod:`.ekf`).
 
-    Resumable: everything the next epoch needs is in the state and carry arrays, updated in
-    place, so a record is filtered chunk by chunk (bounded memory) with the same result as in
-    one call. Epoch 0 of the chunk arrays is the last epoch already filtered (the initial
-    epoch in the first call); the call filters epochs ``kstart`` … N − 1 and returns early
-    (at an epoch boundary) when the update log or the smoother's node buffer is full.
+    Runs without the GIL (``nogil``): the command line reads and writes files in another
+    thread meanwhile. Resumable: everything the next epoch needs is in the state and carry
+    arrays, updated in place, so a record is filtered chunk by chunk (bounded memory) with
+    the same result as in one call. Epoch 0 of the chunk arrays is the last epoch already
+    filtered (the initial epoch in the first call); the call filters epochs ``kstart`` …
+    N − 1 and returns early (at an epoch boundary) when the update log or the smoother's node
+    buffer is full.
 
     Parameters
     ----------

@@ -390,7 +390,9 @@ def run_chunks(chunks: Iterable[ImuInput], noise_model: NoiseModel, cfg: Any,
     ``tmp_dir``: where the smoother keeps its temporary files (default: the system's).
     """
     from imunoise.nav.filter import ekf as _ekf
+    from imunoise.nav.filter import warm
 
+    warm.start()  # a cold cache: the loop compiles in a second process meanwhile
     src = _Source(chunks)
     first = src.next()
     if first is None:
@@ -463,7 +465,7 @@ def run_chunks(chunks: Iterable[ImuInput], noise_model: NoiseModel, cfg: Any,
     t_init = float(pt[k0])
     cov_every = cfg.cov_every or max(1, round(_ekf.COV_STEP_S * rate))
     out_every = cfg.out_every or max(1, round(rate / _ekf.OUT_RATE_HZ))
-    omega = earth.earth_rate_ecef()[2] if cfg.earth_rotation else 0.0
+    omega = float(earth.earth_rate_ecef()[2]) if cfg.earth_rotation else 0.0
     rc = _p.RunContext(cfg, lay, pt, k0, 0.5 * tau, rate, init.pending, omega, gdata, wdata,
                        lev_g, lev_w, lev_nhc, wheelbase, track)
     plan = _plan(registry.units(), rc, data.t.size - k0)
@@ -504,7 +506,7 @@ def run_chunks(chunks: Iterable[ImuInput], noise_model: NoiseModel, cfg: Any,
     smooth = bool(getattr(cfg, "smooth", False))
     whole = chunk <= 0
     log = _Log(plan.n_log if whole else log_capacity)
-    node_dt = float(getattr(cfg, "smooth_node_s", 0.1))
+    node_dt = float(cfg.smooth_node_s)
     Phi = np.eye(n)
     ncap = node_capacity if smooth else 1
     node_f = np.empty((ncap, 11 + (n - 9) + n))
@@ -561,16 +563,18 @@ def run_chunks(chunks: Iterable[ImuInput], noise_model: NoiseModel, cfg: Any,
         io = 0
         kstart = 1
         new_log: list[list[np.ndarray]] = []
+        warm.wait()
         while True:
             with _p.quiet_first_class():
-                kk, io, nlog, nnode, bad = _loop.run(
+                kk, io, nlog, nnode, bad = _loop.run(  # type: ignore[call-arg]
                     ct, cdth, cdvl, cst, kstart, kofs, pos, v, q, sens, P, lay_p, dec, qs, qa,
                     qg, plan.units, plan.inits, plan.tables, plan.params, plan.sched,
                     plan.order, plan.thr, plan.hub, plan.rec, cov_every, cfg.earth_rotation,
-                    omega, cfg.static_speed_threshold, cf, ci, cv3, ctx, qsl, streak, skipped,
+                    omega, float(cfg.static_speed_threshold), cf, ci, cv3, ctx, qsl, streak, skipped,
                     ukind, ptr, next_t, left, out_k, io, buf.out_t, buf.out_nav,
                     buf.out_sens, buf.out_pd, buf.out_blk, buf.out_bvar, buf.out_flag,
-                    *log.buf, smooth, node_dt, Phi, node_f, node_i, node_P)
+                    *log.buf, smooth, node_dt, Phi, node_f, node_i,  # type: ignore[arg-type]
+                    node_P)
             if bad >= 0:
                 name = plan.kinds[bad][0]
                 mr = int(plan.sched[bad, _loop.S_MAX_ROWS])
@@ -591,6 +595,7 @@ def run_chunks(chunks: Iterable[ImuInput], noise_model: NoiseModel, cfg: Any,
         res = build_result((*out, *la, skipped.copy(), t_head), lay, cfg, Tb, init,
                            detector.kind, list(notes), plan.kinds, monitor, t_init,
                            n_flagged)
+        assert res.valid is not None
         n_flagged = (n_flagged[0] + int(np.sum(~res.valid)), n_flagged[1] + res.time.size)
         if fwd_store is not None:
             if res.time.size:

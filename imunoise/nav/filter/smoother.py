@@ -1,4 +1,4 @@
-"""Rauch-Tung-Striebel smoother over the closed-loop error-state filter (private to :mod:`.session`).
+"""Rauch-Tung-Striebel smoother over the closed-loop error-state filter (private, :mod:`.session`).
 
 Model (Rauch, Tung & Striebel 1965, *AIAA J.* 3(8); in the error-state, feedback form of
 Groves 2013, *Principles of GNSS, Inertial, and Multisensor Integrated Navigation Systems*,
@@ -349,6 +349,7 @@ def smoothed(last: NavResult, nodes: NodeStore, fwd: OutputStore, lay: Any, cfg:
             out = (o_t, o_nav, o_sens, o_pd, o_blk, o_bvar, o_flag)
             res = build_result((*out, *la, skipped, t_head), lay, cfg, Tb, init, detector,
                                list(notes) + extra, kinds, monitor, t_init, n_flagged)
+            assert res.valid is not None
             n_flagged = (n_flagged[0] + int(np.sum(~res.valid)),
                          n_flagged[1] + res.time.size)
             yield res

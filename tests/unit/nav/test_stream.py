@@ -9,6 +9,7 @@ the whole record (:mod:`imunoise.nav.filter.session`). Closed-form reference: eq
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -93,7 +94,7 @@ def test_static_detector_chunks_match_whole_record(parking: dict[str, Any]) -> N
     cuts = [0, 3, 4, 60, 61, 900, t.size]  # pieces shorter than the window included
     got = np.concatenate([det2(t[a:b], inp.imu.gyro[a:b] * dts[a:b, None],
                                inp.imu.accel[a:b] * dts[a:b, None], dts[a:b])
-                          for a, b in zip(cuts[:-1], cuts[1:], strict=True)])
+                          for a, b in itertools.pairwise(cuts)])
     assert whole.any() and not whole.all()
     assert np.array_equal(whole, got)
 
@@ -132,7 +133,7 @@ def test_iter_imu_matches_read_imu_and_names_lines(tmp_path: Path,
     # a time that goes back across a block boundary: the error names the line
     lines = path.read_text().splitlines(keepends=True)
     first = next(i for i, ln in enumerate(lines) if ln[:1].isdigit())
-    bad = lines[:first + 1500] + [lines[first + 10]] + lines[first + 1500:]
+    bad = [*lines[:first + 1500], lines[first + 10], *lines[first + 1500:]]
     p2 = tmp_path / "bad.csv"
     p2.write_text("".join(bad))
     with pytest.raises(io.NavFileError, match=rf"bad.csv line {first + 1501}.*not after"):
