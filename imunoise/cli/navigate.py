@@ -161,7 +161,7 @@ def navigate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _ahead(it: Any, depth: int = 2) -> Any:
+def _ahead(it: Any, depth: int = 1) -> Any:
     """Items of ``it``, produced by a worker thread up to ``depth`` ahead: the filter (whose
     compiled loop releases the GIL) runs while the caller writes the previous chunk. An
     exception of the worker is raised here; closing early stops the worker."""

@@ -601,6 +601,7 @@ TRAJ_ERROR_COLUMNS: tuple[str, ...] = (
     "nees_att [1]")
 _DIGITS = 12
 _ANGLE_DIGITS = 14
+_SIGMA_DIGITS = 6
 
 
 def _rpy_sigma(rpy: np.ndarray, P_att: np.ndarray) -> np.ndarray:
@@ -627,9 +628,9 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
     Columns (:data:`TRAJ_COLUMNS`, in this order): ``time [s]``, written at full precision (the
     shortest decimal that reads back to the same float64, Python ``repr``: up to 17
     significant digits, so GPS seconds of week at 200 Hz stay distinct and exact); the IMU
-    point ``lat [deg], lon [deg], h [m]`` (WGS84, 14 significant digits for lat/lon, 12
-    otherwise; ``h`` ellipsoidal, or above mean sea level ``H = h − N`` with
-    ``heights.output == "msl"``, as the header states); ``e, n, u
+    point ``lat [deg], lon [deg], h [m]`` (WGS84, 14 significant digits for lat/lon, 6 for
+    the ``sigma_*`` columns, 12 otherwise; ``h`` ellipsoidal, or above mean sea level
+    ``H = h − N`` with ``heights.output == "msl"``, as the header states); ``e, n, u
     [m]``, its position in the ENU tangent frame at the origin (``origin_lla``, else the
     truth's frame-0 origin when ``truth`` has one — so that e/n/u compare with truth.csv's —
     else the first output position); ``v_n, v_e, v_d [m/s]`` (NED, w.r.t. the Earth);
@@ -718,7 +719,8 @@ class TrajectoryWriter:
         if self.truth is not None:
             cols += list(TRAJ_ERROR_COLUMNS)
         self._cols = cols
-        self._digits = [_ANGLE_DIGITS if c in ("lat [deg]", "lon [deg]") else _DIGITS
+        self._digits = [_ANGLE_DIGITS if c in ("lat [deg]", "lon [deg]") else
+                        _SIGMA_DIGITS if c.startswith("sigma_") else _DIGITS
                         for c in cols]
         head = ["imunoise navigate trajectory of the IMU point",
                 "time (s): full float64 precision (shortest round-trip decimal)",
@@ -830,11 +832,16 @@ def _format_rows(block: np.ndarray, digits: list[int], has_nan: bool) -> bytes:
     from imunoise.recording import writer as _csv
 
     rest = block[:, 1:]
-    body = (_format_with_nan(rest, digits[1:]) if has_nan
-            else _csv.format_block(np.ascontiguousarray(rest), digits[1:]))
-    lines = body.decode("ascii").split("\n")
-    out = "\n".join(f"{t!r},{r}" for t, r in zip(block[:, 0].tolist(), lines, strict=False))
-    return (out + "\n").encode("ascii")
+    if has_nan:
+        body = _format_with_nan(rest, digits[1:])
+        lines = body.decode("ascii").split("\n")
+        out = "\n".join(f"{t!r},{r}" for t, r in zip(block[:, 0].tolist(), lines,
+                                                       strict=False))
+        return (out + "\n").encode("ascii")
+    d = np.asarray(digits[1:], dtype=np.int64)
+    body_u8 = _csv.format_rows(np.ascontiguousarray(rest, dtype=np.float64), d)
+    times = ("\n".join(map(repr, block[:, 0].tolist())) + "\n").encode("ascii")
+    return _csv.join_lines(np.frombuffer(times, dtype=np.uint8), body_u8).tobytes()
 
 
 def _format_with_nan(block: np.ndarray, digits: list[int]) -> bytes:

@@ -22,7 +22,7 @@ from numba import njit
 
 from imunoise.errors import InputError
 
-__all__ = ["MAX_DIGITS", "format_block", "format_rows"]
+__all__ = ["MAX_DIGITS", "format_block", "format_rows", "join_lines"]
 
 #: Largest number of significant digits of the compiled formatter (int64 mantissa, float64
 #: scaling: beyond 15 the digits would not be meaningful).
@@ -113,22 +113,49 @@ def _emit(out: np.ndarray, pos: int, x: float, digits: int,
     return _emit_int(out, pos, ae, 3 if ae >= 100 else 2)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def format_rows(data: np.ndarray, digits: np.ndarray) -> np.ndarray:  # pragma: no cover
-    """Bytes (uint8) of the CSV lines of ``data`` (n, k), ``digits[j]`` for column j."""
+    """Bytes (uint8) of the CSV lines of ``data`` (n, k), ``digits[j]`` for column j (runs
+    without the GIL)."""
     n, k = data.shape
     out = np.empty(n * k * _BYTES_PER_VALUE, dtype=np.uint8)
     pow10 = np.empty(23)
     pow10[0] = 1.0
     for i in range(1, 23):
         pow10[i] = pow10[i - 1] * 10.0
-    pos = 0
+    # an int64 from the start: a literal 0 would compile _emit twice (Literal[int](0), int64)
+    pos = int(np.int64(0))
     for i in range(n):
         for j in range(k):
             pos = _emit(out, pos, data[i, j], digits[j], pow10)
             out[pos] = 44 if j < k - 1 else 10
             pos += 1
     return out[:pos]
+
+
+@njit(cache=True, nogil=True)
+def join_lines(left: np.ndarray, right: np.ndarray) -> np.ndarray:  # pragma: no cover
+    """Line i of ``left`` + ``,`` + line i of ``right`` (uint8 text, every line ending in
+    ``\n``, the same number of lines), without the GIL."""
+    out = np.empty(left.size + right.size, dtype=np.uint8)
+    j = 0
+    p = 0
+    for i in range(left.size):
+        c = left[i]
+        if c != 10:
+            out[p] = c
+            p += 1
+            continue
+        out[p] = 44
+        p += 1
+        while j < right.size:
+            c2 = right[j]
+            j += 1
+            out[p] = c2
+            p += 1
+            if c2 == 10:
+                break
+    return out[:p]
 
 
 def format_block(data: np.ndarray, digits: int | Sequence[int] | None) -> bytes:

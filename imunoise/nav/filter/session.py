@@ -54,7 +54,7 @@ from imunoise.noise.models import NoiseModel
 __all__ = ["CHUNK", "LOG_CAPACITY", "RATE_SAMPLES", "run_chunks"]
 
 #: IMU epochs per loop call and per yielded result when streaming.
-CHUNK = 32768
+CHUNK = 16384
 #: Update-log buffer of one loop call (the loop returns early when it is full).
 LOG_CAPACITY = 65536
 #: Samples whose median interval sets the nominal IMU rate.
@@ -570,8 +570,8 @@ def run_chunks(chunks: Iterable[ImuInput], noise_model: NoiseModel, cfg: Any,
                     ct, cdth, cdvl, cst, kstart, kofs, pos, v, q, sens, P, lay_p, dec, qs, qa,
                     qg, plan.units, plan.inits, plan.tables, plan.params, plan.sched,
                     plan.order, plan.thr, plan.hub, plan.rec, cov_every, cfg.earth_rotation,
-                    omega, float(cfg.static_speed_threshold), cf, ci, cv3, ctx, qsl, streak, skipped,
-                    ukind, ptr, next_t, left, out_k, io, buf.out_t, buf.out_nav,
+                    omega, float(cfg.static_speed_threshold), cf, ci, cv3, ctx, qsl, streak,
+                    skipped, ukind, ptr, next_t, left, out_k, io, buf.out_t, buf.out_nav,
                     buf.out_sens, buf.out_pd, buf.out_blk, buf.out_bvar, buf.out_flag,
                     *log.buf, smooth, node_dt, Phi, node_f, node_i,  # type: ignore[arg-type]
                     node_P)

@@ -40,8 +40,7 @@ def loop_signature() -> tuple[Any, ...]:
 
     from imunoise.nav.measurements import protocol as _p
 
-    f1, f2, f3, f4 = (types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1],
-                      types.float64[:, :, :, ::1])
+    f1, f2, f4 = types.float64[::1], types.float64[:, ::1], types.float64[:, :, :, ::1]
     i1, i2 = types.int64[::1], types.int64[:, ::1]
     b1 = types.int8[::1]
     i64, f64, bo = types.int64, types.float64, types.boolean
