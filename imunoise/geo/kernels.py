@@ -100,7 +100,7 @@ def transport_rate_n(lat: float, h: float, v_n: np.ndarray
     return transport_rate_sc(math.sin(lat), math.cos(lat), rmh, rnh, v_n[0], v_n[1])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def transport_rate_sc(s: float, c: float, rmh: float, rnh: float, vn: float,
                       ve: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
     """:func:`transport_rate_n` from sin L, cos L, R_M + h, R_N + h (m) and v_N, v_E (m/s)."""

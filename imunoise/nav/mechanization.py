@@ -33,20 +33,20 @@ _SMALL2 = 1e-4
 # --------------------------------------------------------------------------- small algebra
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _cross(a0: float, a1: float, a2: float, b0: float, b1: float,
            b2: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _qmul(a0: float, a1: float, a2: float, a3: float, b0: float, b1: float, b2: float,
           b3: float) -> tuple[float, float, float, float]:  # pragma: no cover - compiled
     return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3, a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
             a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1, a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rotvec_quat(x: float, y: float, z: float
                  ) -> tuple[float, float, float, float]:  # pragma: no cover - compiled
     """Unit quaternion of the rotation vector (x, y, z), rad (series below 0.01 rad)."""

@@ -122,7 +122,8 @@ def format_rows(data: np.ndarray, digits: np.ndarray) -> np.ndarray:  # pragma: 
     pow10[0] = 1.0
     for i in range(1, 23):
         pow10[i] = pow10[i - 1] * 10.0
-    pos = 0
+    # an int64 from the start: a literal 0 would compile _emit twice (Literal[int](0), int64)
+    pos = int(np.int64(0))
     for i in range(n):
         for j in range(k):
             pos = _emit(out, pos, data[i, j], digits[j], pow10)

@@ -131,7 +131,7 @@ def propagate_gm(P: np.ndarray, F9: np.ndarray, Fns: np.ndarray, dec: np.ndarray
                 if a != 0.0:
                     s += T[i, 9 + k] * a
             P[i, j] = s
-        for j in range(max(i, 9), n):
+        for j in range(i if i > 9 else 9, n):  # max(i, 9), without an int max kernel
             P[i, j] = T[i, j] * phd[j - 9]
     for i in range(n):
         for j in range(i):
@@ -319,7 +319,7 @@ def inflate_for(P: np.ndarray, H: np.ndarray, r: np.ndarray, Rd: np.ndarray, m: 
     """
     n = P.shape[0]
     lam = 1.0
-    nis = innovation_nis(P, H, r, Rd, m, PHt, S, L)
+    nis = _innovation(P, H, r, Rd, m, PHt, S, L)[0]  # innovation_nis, one kernel fewer
     for _ in range(60):
         if not (nis > target) or lam >= INFLATE_MAX:
             break
@@ -332,7 +332,7 @@ def inflate_for(P: np.ndarray, H: np.ndarray, r: np.ndarray, Rd: np.ndarray, m: 
                 P[i, j] *= di * dj
         lam *= f
         prev = nis
-        nis = innovation_nis(P, H, r, Rd, m, PHt, S, L)
+        nis = _innovation(P, H, r, Rd, m, PHt, S, L)[0]
         if not (nis < 0.99 * prev):  # the states do not explain it: undo this step, stop
             for i in range(n):
                 di = sf if mask[i] != 0.0 else 1.0

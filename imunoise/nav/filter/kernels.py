@@ -88,8 +88,11 @@ def inject(pos: np.ndarray, v: np.ndarray, q: np.ndarray, sens: np.ndarray, dx: 
         v[i] -= dx[3 + i]
     p0, p1, p2, p3 = rotvec_quat(-dx[6], -dx[7], -dx[8])
     qmul_left(p0, p1, p2, p3, q)
-    fa = np.ones(3)
-    fg = np.ones(3)
+    fa = np.empty(3)  # 1 + ŝ (np.empty + fill: no np.ones kernel to compile)
+    fg = np.empty(3)
+    for i in range(3):
+        fa[i] = 1.0
+        fg[i] = 1.0
     if sa0 >= 0:
         for i in range(3):
             fa[i] = 1.0 + sens[sa0 - 9 + i]

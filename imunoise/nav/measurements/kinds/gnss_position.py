@@ -52,8 +52,7 @@ from imunoise.nav.measurements import protocol as _p
 from imunoise.nav.measurements.layout import LAY_G0, NavState, StateLayout, vec3
 
 __all__ = ["GNSS_WHITE_FLOOR", "HEADING_RESET_MARGIN", "N_PAR", "UNIT", "floored_variance",
-           "gnss_pos", "gnss_position", "heading_init", "params", "predict", "prepare",
-           "rotate_yaw", "wrap"]
+           "gnss_position", "heading_init", "params", "predict", "prepare", "wrap"]
 
 #: Fraction of each fix's variance always kept white in R when the GNSS error states carry the
 #: rest (with ``gnss_error_fraction`` = 1 it keeps S positive definite; it adds 1e-4 of the fix
@@ -76,29 +75,38 @@ def wrap(a: float) -> float:  # pragma: no cover - compiled
     return math.pi - (math.pi - a) % (2.0 * math.pi)
 
 
-@njit(cache=True)
-def gnss_pos(pos: np.ndarray, C: np.ndarray, lever: np.ndarray, sens: np.ndarray, g0: int,
-             z: np.ndarray, H: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Antenna fix: ẑ = [lat, lon, h] of ``r + C l + ê_g`` (rad, rad, m); H (3, n) per metre NED.
+@njit(_p.PREDICT_SIG, cache=True)
+def predict(pos: np.ndarray, v: np.ndarray, C: np.ndarray, sens: np.ndarray, qs: np.ndarray,
+            ctx: np.ndarray, lay: np.ndarray, par: np.ndarray, data: np.ndarray, j: int,
+            zhat: np.ndarray, r: np.ndarray, H: np.ndarray,
+            R: np.ndarray) -> int:  # pragma: no cover - compiled
+    """The protocol function (module docstring): 3 rows, residual in NED metres.
 
+    Antenna fix: ẑ = [lat, lon, h] of ``r + C l + ê_g`` (rad, rad, m); H (3, n) per metre NED.
     The lever arm is carried to geodetic coordinates with the radii at the IMU point (its
     curvature terms are of relative size l/R ≈ 1.6e-7 per metre of lever arm and are left out
-    of H). H = [I, 0, −[(C l)×], 0 ..., I] in NED metres (the unit scales the geodetic
-    innovation to metres with diag(R_M + h, (R_N + h) cos L, −1)). ``g0`` ≥ 0: the GNSS
-    position-error states (N, E, D m) start there; their estimate ê_g (``sens[g0 − 9:]``)
-    moves the prediction (the fix is the antenna plus the receiver's error, ``δe_g = ê_g −
-    e_g``: the last I of H); −1: none.
+    of H). H = [I, 0, −[(C l)×], 0 ..., I] in NED metres (the geodetic innovation is scaled to
+    metres with diag(R_M + h, (R_N + h) cos L, −1)). With GNSS position-error states (``g0`` ≥
+    0, N, E, D m) their estimate ê_g (``sens[g0 − 9:]``) moves the prediction (the fix is the
+    antenna plus the receiver's error, ``δe_g = ê_g − e_g``: the last I of H), and their
+    stationary variance follows this fix: q = −2 dec·fraction·σ².
     """
+    if data.shape[1] > C_SKIP and data[j, C_SKIP] != 0.0:
+        return _p.SKIPPED  # a dead-reckoning fix (quality 7)
+    g0 = lay[LAY_G0]
+    if g0 >= 0:
+        for i in range(3):
+            qs[g0 - 9 + i] = -2.0 * par[P_DEC + i] * par[P_FRAC] * data[j, C_VAR + i]
     rmh, rnh = radii_h(pos[0], pos[2])
-    ln0 = C[0, 0] * lever[0] + C[0, 1] * lever[1] + C[0, 2] * lever[2]
-    ln1 = C[1, 0] * lever[0] + C[1, 1] * lever[1] + C[1, 2] * lever[2]
-    ln2 = C[2, 0] * lever[0] + C[2, 1] * lever[1] + C[2, 2] * lever[2]
+    ln0 = C[0, 0] * par[P_LEVER] + C[0, 1] * par[P_LEVER + 1] + C[0, 2] * par[P_LEVER + 2]
+    ln1 = C[1, 0] * par[P_LEVER] + C[1, 1] * par[P_LEVER + 1] + C[1, 2] * par[P_LEVER + 2]
+    ln2 = C[2, 0] * par[P_LEVER] + C[2, 1] * par[P_LEVER + 1] + C[2, 2] * par[P_LEVER + 2]
     e0 = e1 = e2 = 0.0
     if g0 >= 0:
         e0, e1, e2 = sens[g0 - 9], sens[g0 - 8], sens[g0 - 7]
-    z[0] = pos[0] + (ln0 + e0) / rmh
-    z[1] = pos[1] + (ln1 + e1) / (rnh * math.cos(pos[0]))
-    z[2] = pos[2] - (ln2 + e2)
+    zhat[0] = pos[0] + (ln0 + e0) / rmh
+    zhat[1] = pos[1] + (ln1 + e1) / (rnh * math.cos(pos[0]))
+    zhat[2] = pos[2] - (ln2 + e2)
     H[0:3, :] = 0.0
     for i in range(3):
         H[i, i] = 1.0
@@ -108,29 +116,6 @@ def gnss_pos(pos: np.ndarray, C: np.ndarray, lever: np.ndarray, sens: np.ndarray
     H[0, 7], H[0, 8] = ln2, -ln1
     H[1, 6], H[1, 8] = -ln2, ln0
     H[2, 6], H[2, 7] = ln1, -ln0
-
-
-@njit(cache=True)
-def _set_gnss_psd(qs: np.ndarray, par: np.ndarray, data: np.ndarray, j: int,
-                  g0: int) -> None:  # pragma: no cover - compiled
-    """The GNSS error states' stationary variance follows this fix: q = −2 dec·fraction·σ²."""
-    if g0 >= 0:
-        for i in range(3):
-            qs[g0 - 9 + i] = -2.0 * par[P_DEC + i] * par[P_FRAC] * data[j, C_VAR + i]
-
-
-@njit(_p.PREDICT_SIG, cache=True)
-def predict(pos: np.ndarray, v: np.ndarray, C: np.ndarray, sens: np.ndarray, qs: np.ndarray,
-            ctx: np.ndarray, lay: np.ndarray, par: np.ndarray, data: np.ndarray, j: int,
-            zhat: np.ndarray, r: np.ndarray, H: np.ndarray,
-            R: np.ndarray) -> int:  # pragma: no cover - compiled
-    """The protocol function (module docstring): 3 rows, residual in NED metres."""
-    if data.shape[1] > C_SKIP and data[j, C_SKIP] != 0.0:
-        return _p.SKIPPED  # a dead-reckoning fix (quality 7)
-    g0 = lay[LAY_G0]
-    _set_gnss_psd(qs, par, data, j, g0)
-    gnss_pos(pos, C, par[P_LEVER:P_LEVER + 3], sens, g0, zhat, H)
-    rmh, rnh = radii_h(pos[0], pos[2])
     cl = math.cos(pos[0])
     dtg = data[j, C_T] - ctx[_p.CTX_T]  # extrapolate the prediction to the fix time
     zhat[0] += v[0] * dtg / rmh
@@ -144,24 +129,6 @@ def predict(pos: np.ndarray, v: np.ndarray, C: np.ndarray, sens: np.ndarray, qs:
     return 3
 
 
-@njit(cache=True)
-def rotate_yaw(P: np.ndarray, v: np.ndarray, q: np.ndarray,
-               d: float) -> None:  # pragma: no cover - compiled
-    """Turn attitude and velocity by d (rad) about Down; rotate the v and ψ blocks of P."""
-    c, s = math.cos(d), math.sin(d)
-    _k.qmul_left(math.cos(0.5 * d), 0.0, 0.0, math.sin(0.5 * d), q)
-    v0, v1 = v[0], v[1]
-    v[0], v[1] = c * v0 - s * v1, s * v0 + c * v1
-    n = P.shape[0]
-    for b in (3, 6):
-        for j in range(n):
-            a0, a1 = P[b, j], P[b + 1, j]
-            P[b, j], P[b + 1, j] = c * a0 - s * a1, s * a0 + c * a1
-        for i in range(n):
-            a0, a1 = P[i, b], P[i, b + 1]
-            P[i, b], P[i, b + 1] = c * a0 - s * a1, s * a0 + c * a1
-
-
 @njit(_p.INIT_SIG, cache=True)
 def heading_init(pos: np.ndarray, v: np.ndarray, q: np.ndarray, C: np.ndarray,
                  sens: np.ndarray, qs: np.ndarray, P: np.ndarray, ctx: np.ndarray,
@@ -169,7 +136,9 @@ def heading_init(pos: np.ndarray, v: np.ndarray, q: np.ndarray, C: np.ndarray,
                  j: int) -> int:  # pragma: no cover - compiled
     """The GNSS-course heading initialisation at fix ``j`` (module docstring); 1 when done."""
     g0 = lay[LAY_G0]
-    _set_gnss_psd(qs, par, data, j, g0)
+    if g0 >= 0:  # the GNSS error states' PSD follows this fix (as in predict)
+        for i in range(3):
+            qs[g0 - 9 + i] = -2.0 * par[P_DEC + i] * par[P_FRAC] * data[j, C_VAR + i]
     lev = par[P_LEVER:P_LEVER + 3]
     vmin = par[P_VMIN]
     st = ctx[_p.CTX_STATIC] != 0.0
@@ -189,7 +158,19 @@ def heading_init(pos: np.ndarray, v: np.ndarray, q: np.ndarray, C: np.ndarray,
     if not math.hypot(van, vae) > 0.3 * vmin:
         return 0
     d = wrap(math.atan2(gv1, gv0) - math.atan2(vae, van))
-    rotate_yaw(P, v, q, d)
+    # turn attitude and velocity by d about Down; rotate the v and ψ blocks of P
+    c, s = math.cos(d), math.sin(d)
+    _k.qmul_left(math.cos(0.5 * d), 0.0, 0.0, math.sin(0.5 * d), q)
+    v0, v1 = v[0], v[1]
+    v[0], v[1] = c * v0 - s * v1, s * v0 + c * v1
+    n = P.shape[0]
+    for b in (3, 6):
+        for jj in range(n):
+            p0, p1 = P[b, jj], P[b + 1, jj]
+            P[b, jj], P[b + 1, jj] = c * p0 - s * p1, s * p0 + c * p1
+        for i in range(n):
+            p0, p1 = P[i, b], P[i, b + 1]
+            P[i, b], P[i, b + 1] = c * p0 - s * p1, s * p0 + c * p1
     _k.quat_to_dcm(q, C)
     # position and velocity from the fix (lever arm with the new attitude)
     lat, lon, h = data[j, C_LLA], data[j, C_LLA + 1], data[j, C_LLA + 2]
@@ -205,7 +186,6 @@ def heading_init(pos: np.ndarray, v: np.ndarray, q: np.ndarray, C: np.ndarray,
     v[0] = gv0 - (C[0, 0] * a0 + C[0, 1] * a1 + C[0, 2] * a2)
     v[1] = gv1 - (C[1, 0] * a0 + C[1, 1] * a1 + C[1, 2] * a2)
     v[2] = gv2 - (C[2, 0] * a0 + C[2, 1] * a1 + C[2, 2] * a2)
-    n = P.shape[0]
     for i in (0, 1, 2, 3, 4, 5, 8):
         for jj in range(n):
             P[i, jj] = 0.0

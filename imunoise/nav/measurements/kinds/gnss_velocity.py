@@ -38,25 +38,35 @@ from imunoise.nav.measurements.layout import (
     vec3,
 )
 
-__all__ = ["UNIT", "gnss_vel", "gnss_velocity", "params", "predict", "prepare"]
+__all__ = ["UNIT", "gnss_velocity", "params", "predict", "prepare"]
 
 
-@njit(cache=True)
-def gnss_vel(pos: np.ndarray, v: np.ndarray, C: np.ndarray, w_ib: np.ndarray,
-             lever: np.ndarray, omega: float, gidx: np.ndarray, gax: np.ndarray, sg0: int,
-             z: np.ndarray, H: np.ndarray, D: np.ndarray) -> None:  # pragma: no cover
-    """Antenna velocity w.r.t. the Earth in NED: ẑ = v + C (ω_eb × l); H (3, n).
+@njit(_p.PREDICT_SIG, cache=True)
+def predict(pos: np.ndarray, v: np.ndarray, C: np.ndarray, sens: np.ndarray, qs: np.ndarray,
+            ctx: np.ndarray, lay: np.ndarray, par: np.ndarray, data: np.ndarray, j: int,
+            zhat: np.ndarray, r: np.ndarray, H: np.ndarray,
+            R: np.ndarray) -> int:  # pragma: no cover - compiled
+    """The protocol function (module docstring): 3 rows, m/s.
 
+    Antenna velocity w.r.t. the Earth in NED: ẑ = v + C (ω_eb × l); H (3, n):
     ``δẑ = δv − [(C(ω_eb × l))×]δψ − C[l×]δω_eb`` with ``δω_eb = δω_ib − C_bn[ω_ie×]δψ −
     C_bn ∂ω_ie/∂N δN``.
     """
+    if data.shape[1] > 7 and data[j, 7] != 0.0:
+        return _p.SKIPPED  # a dead-reckoning fix (quality 7)
+    gidx, gax = gyro_states(lay)
+    D = np.empty((3, H.shape[1]))
+    w_ib = ctx[_p.CTX_WIB:_p.CTX_WIB + 3]
+    lever = par[0:3]
     w_ie = np.empty(3)
     dW = np.empty(3)
-    _k.earth_terms(pos[0], pos[2], omega, w_ie, dW)
+    _k.earth_terms(pos[0], pos[2], ctx[_p.CTX_OMEGA], w_ie, dW)
     w_eb = np.empty(3)
     for i in range(3):
         w_eb[i] = w_ib[i] - (C[0, i] * w_ie[0] + C[1, i] * w_ie[1] + C[2, i] * w_ie[2])
-    zero = np.zeros(3)
+    zero = np.empty(3)  # v = 0 (np.empty + fill: no np.zeros kernel to compile)
+    for i in range(3):
+        zero[i] = 0.0
     wb = np.empty(3)
     Jv = np.empty((3, 3))
     Jpsi = np.empty((3, 3))
@@ -64,11 +74,11 @@ def gnss_vel(pos: np.ndarray, v: np.ndarray, C: np.ndarray, w_ib: np.ndarray,
     Jw = np.empty((3, 3))
     # body-point machinery with v = 0 gives ω_eb × l and its ψ, N, ω blocks in body axes
     body_point(C, zero, w_eb, lever, w_ie, dW, wb, Jv, Jpsi, JN, Jw)
-    omega_rows(D, gidx, gax, sg0, w_ib)
+    omega_rows(D, gidx, gax, lay[LAY_SG0], w_ib)
     H[0:3, :] = 0.0
     for i in range(3):
         a = C[i, 0] * wb[0] + C[i, 1] * wb[1] + C[i, 2] * wb[2]
-        z[i] = v[i] + a
+        zhat[i] = v[i] + a
         H[i, 3 + i] = 1.0
     # a = C wb: ψ block −[a×] + C Jpsi ; N column C JN ; ω block C Jw
     a0 = C[0, 0] * wb[0] + C[0, 1] * wb[1] + C[0, 2] * wb[2]
@@ -81,27 +91,13 @@ def gnss_vel(pos: np.ndarray, v: np.ndarray, C: np.ndarray, w_ib: np.ndarray,
     H[2, 6] += a1
     H[2, 7] += -a0
     for i in range(3):
-        for j in range(3):
+        for jj in range(3):
             s = 0.0
             for k in range(3):
-                s += C[i, k] * Jpsi[k, j]
-            H[i, 6 + j] += s
+                s += C[i, k] * Jpsi[k, jj]
+            H[i, 6 + jj] += s
         H[i, 0] += C[i, 0] * JN[0] + C[i, 1] * JN[1] + C[i, 2] * JN[2]
         add_gyro_rows(H, i, C[i, 0], C[i, 1], C[i, 2], Jw, D)
-
-
-@njit(_p.PREDICT_SIG, cache=True)
-def predict(pos: np.ndarray, v: np.ndarray, C: np.ndarray, sens: np.ndarray, qs: np.ndarray,
-            ctx: np.ndarray, lay: np.ndarray, par: np.ndarray, data: np.ndarray, j: int,
-            zhat: np.ndarray, r: np.ndarray, H: np.ndarray,
-            R: np.ndarray) -> int:  # pragma: no cover - compiled
-    """The protocol function (module docstring): 3 rows, m/s."""
-    if data.shape[1] > 7 and data[j, 7] != 0.0:
-        return _p.SKIPPED  # a dead-reckoning fix (quality 7)
-    gidx, gax = gyro_states(lay)
-    D = np.empty((3, H.shape[1]))
-    gnss_vel(pos, v, C, ctx[_p.CTX_WIB:_p.CTX_WIB + 3], par[0:3], ctx[_p.CTX_OMEGA], gidx, gax,
-             lay[LAY_SG0], zhat, H, D)
     for i in range(3):
         r[i] = zhat[i] - data[j, 1 + i]
         R[i] = data[j, 4 + i]

@@ -26,7 +26,7 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 from imunoise.errors import InputError
 from imunoise.nav.filter import kernels as _k
@@ -73,7 +73,17 @@ def ackermann(theta_s: float, wheelbase: float,
     return math.atan2(s, c - kv * s), math.atan2(s, c + kv * s)
 
 
-@njit(cache=True)
+_F1 = types.float64[::1]
+_F2 = types.float64[:, ::1]
+_I1 = types.int64[::1]
+_I8, _F8 = types.int64, types.float64
+#: The one signature of :func:`wheel_row` (C-order float64 / int64 arrays): explicit, so that
+#: callers passing literal ints (the first row 0, ``eps_idx`` −1) do not compile copies of it.
+_ROW_SIG = _F8(_F1, _F1, _F2, _F1, _F1, _F1, _F1, _F1, _F8, _I1, _I1, _I8, _I8, _F8, _F2, _I8,
+               _F2)
+
+
+@njit(_ROW_SIG, cache=True)
 def wheel_row(pos: np.ndarray, v: np.ndarray, C: np.ndarray, w_ib: np.ndarray,
               w_eb_mean: np.ndarray, cv_mean: np.ndarray, r: np.ndarray, u: np.ndarray,
               omega: float, gidx: np.ndarray, gax: np.ndarray, sg0: int, eps_idx: int,

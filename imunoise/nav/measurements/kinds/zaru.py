@@ -29,31 +29,7 @@ from imunoise.nav.measurements.layout import (
     vec3,
 )
 
-__all__ = ["UNIT", "params", "predict", "prepare", "zaru", "zaru_rows"]
-
-
-@njit(cache=True)
-def zaru_rows(pos: np.ndarray, C: np.ndarray, w_ib_mean: np.ndarray, omega: float,
-              gidx: np.ndarray, gax: np.ndarray, sg0: int, z: np.ndarray, H: np.ndarray,
-              D: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Zero angular rate w.r.t. the Earth: ẑ = ω̂_eb_b = ω̂_ib − C_bn ω_ie (rad/s), H (3, n).
-
-    ``δẑ = δω_ib − C_bn[ω_ie×]δψ − C_bn ∂ω_ie/∂N δN``.
-    """
-    w_ie = np.empty(3)
-    dW = np.empty(3)
-    _k.earth_terms(pos[0], pos[2], omega, w_ie, dW)
-    omega_rows(D, gidx, gax, sg0, w_ib_mean)
-    H[0:3, :] = 0.0
-    for i in range(3):
-        z[i] = w_ib_mean[i] - (C[0, i] * w_ie[0] + C[1, i] * w_ie[1] + C[2, i] * w_ie[2])
-        # −C_bn [ω_ie×]: row i = −Σ_k C[k, i] [ω_ie×][k, :]
-        H[i, 6] = -(C[1, i] * w_ie[2] - C[2, i] * w_ie[1])
-        H[i, 7] = -(-C[0, i] * w_ie[2] + C[2, i] * w_ie[0])
-        H[i, 8] = -(C[0, i] * w_ie[1] - C[1, i] * w_ie[0])
-        H[i, 0] = -(C[0, i] * dW[0] + C[1, i] * dW[1] + C[2, i] * dW[2])
-        for j in range(9, H.shape[1]):
-            H[i, j] = D[i, j]
+__all__ = ["UNIT", "params", "predict", "prepare", "zaru"]
 
 
 @njit(_p.PREDICT_SIG, cache=True)
@@ -61,7 +37,10 @@ def predict(pos: np.ndarray, v: np.ndarray, C: np.ndarray, sens: np.ndarray, qs:
             ctx: np.ndarray, lay: np.ndarray, par: np.ndarray, data: np.ndarray, j: int,
             zhat: np.ndarray, r: np.ndarray, H: np.ndarray,
             R: np.ndarray) -> int:  # pragma: no cover - compiled
-    """The protocol function (module docstring): 3 rows, rad/s."""
+    """The protocol function (module docstring): 3 rows, rad/s.
+
+    ẑ = ω̂_eb_b = w̄_ib − C_bn ω_ie (rad/s), ``δẑ = δω_ib − C_bn[ω_ie×]δψ − C_bn ∂ω_ie/∂N δN``.
+    """
     zt = ctx[_p.CTX_ZT]
     if not zt > 0.0:
         return _p.NO_UPDATE
@@ -70,7 +49,20 @@ def predict(pos: np.ndarray, v: np.ndarray, C: np.ndarray, sens: np.ndarray, qs:
     D = np.empty((3, H.shape[1]))
     for i in range(3):
         wm[i] = ctx[_p.CTX_ZW + i] / zt
-    zaru_rows(pos, C, wm, ctx[_p.CTX_OMEGA], gidx, gax, lay[LAY_SG0], zhat, H, D)
+    w_ie = np.empty(3)
+    dW = np.empty(3)
+    _k.earth_terms(pos[0], pos[2], ctx[_p.CTX_OMEGA], w_ie, dW)
+    omega_rows(D, gidx, gax, lay[LAY_SG0], wm)
+    H[0:3, :] = 0.0
+    for i in range(3):
+        zhat[i] = wm[i] - (C[0, i] * w_ie[0] + C[1, i] * w_ie[1] + C[2, i] * w_ie[2])
+        # −C_bn [ω_ie×]: row i = −Σ_k C[k, i] [ω_ie×][k, :]
+        H[i, 6] = -(C[1, i] * w_ie[2] - C[2, i] * w_ie[1])
+        H[i, 7] = -(-C[0, i] * w_ie[2] + C[2, i] * w_ie[0])
+        H[i, 8] = -(C[0, i] * w_ie[1] - C[1, i] * w_ie[0])
+        H[i, 0] = -(C[0, i] * dW[0] + C[1, i] * dW[1] + C[2, i] * dW[2])
+        for jj in range(9, H.shape[1]):
+            H[i, jj] = D[i, jj]
     for i in range(3):
         r[i] = zhat[i]
         R[i] = par[1 + i] / zt + par[0] ** 2

@@ -14,16 +14,7 @@ from numba import njit
 from imunoise.nav.measurements import protocol as _p
 from imunoise.nav.measurements.layout import NavState, StateLayout
 
-__all__ = ["UNIT", "params", "predict", "prepare", "zupt", "zupt_rows"]
-
-
-@njit(cache=True)
-def zupt_rows(v: np.ndarray, z: np.ndarray, H: np.ndarray) -> None:  # pragma: no cover
-    """Zero velocity: ẑ = v_n (m/s), H = [0, I, 0 ...]."""
-    H[0:3, :] = 0.0
-    for i in range(3):
-        z[i] = v[i]
-        H[i, 3 + i] = 1.0
+__all__ = ["UNIT", "params", "predict", "prepare", "zupt"]
 
 
 @njit(_p.PREDICT_SIG, cache=True)
@@ -31,8 +22,11 @@ def predict(pos: np.ndarray, v: np.ndarray, C: np.ndarray, sens: np.ndarray, qs:
             ctx: np.ndarray, lay: np.ndarray, par: np.ndarray, data: np.ndarray, j: int,
             zhat: np.ndarray, r: np.ndarray, H: np.ndarray,
             R: np.ndarray) -> int:  # pragma: no cover - compiled
-    """The protocol function (module docstring): 3 rows, m/s."""
-    zupt_rows(v, zhat, H)
+    """The protocol function (module docstring): 3 rows, m/s; ẑ = v_n, H = [0, I, 0 ...]."""
+    H[0:3, :] = 0.0
+    for i in range(3):
+        zhat[i] = v[i]
+        H[i, 3 + i] = 1.0
     for i in range(3):
         r[i] = zhat[i]
         R[i] = par[0] ** 2
