@@ -14,12 +14,13 @@ from imunoise.cli._common import (
     parse_taus,
     write_json,
 )
-from imunoise.pipeline import allan_document, stat_unit
 
 __all__ = ["add_parser"]
 
 
 def _print_tables(rec: Any, aset: Any, out: Any) -> None:
+    from imunoise.pipeline import stat_unit
+
     print(f"# {rec.source}: {rec.n_samples} samples x {rec.n_channels} channels "
           f"at {rec.rate_hz:g} Hz ({rec.n_samples / rec.rate_hz:g} s)", file=out)
     for w in rec.warnings:
@@ -38,6 +39,7 @@ def _print_tables(rec: Any, aset: Any, out: Any) -> None:
 
 
 def _cmd_allan(args: argparse.Namespace) -> int:
+    from imunoise.pipeline import allan_document
     from imunoise.stats import deviations as allan
 
     rec = load_from_args(args)

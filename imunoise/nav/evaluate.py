@@ -28,11 +28,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.stats import chi2
 
 from imunoise.errors import InputError
 from imunoise.geo import attitude, earth
 from imunoise.nav.inputs import _array
+from imunoise.stats import chi2
 
 __all__ = ["NOT_IN_TRUTH", "ErrorSummary", "TrajectoryErrors", "compare", "concat", "errors",
            "format_summary", "nees", "nees_band", "summarize"]

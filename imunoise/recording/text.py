@@ -2,9 +2,11 @@
 reader and the source dispatcher, and header name/unit splitting. The .npy / .npz readers live in
 :mod:`imunoise.recording.arrays`, the per-channel sample checks in :mod:`imunoise.recording.checks`.
 
-The data region is cut into newline-aligned blocks of :data:`CHUNK_BYTES` and each block is parsed
-by :func:`numpy.loadtxt` (a C tokenizer since NumPy 1.23; measured faster here than
-``np.fromstring`` tricks). Only when a block fails, or its shape or column count is suspicious,
+The data region is cut into newline-aligned blocks of :data:`CHUNK_BYTES`; a block of plain
+numbers (no comments, blanks, quotes, nan/inf, ≤ 15 significant digits) is parsed by the
+compiled :func:`imunoise.recording.fastparse.parse_block` (correctly rounded, ~10x faster),
+any other block by :func:`numpy.loadtxt` (a C tokenizer since NumPy 1.23; measured faster here
+than ``np.fromstring`` tricks). Only when a block fails, or its shape or column count is suspicious,
 is it re-parsed line by line in Python, which finds and names the first bad line exactly.
 Line numbers are 1-based and count every physical line of the file, comments and blanks included.
 """
@@ -389,6 +391,11 @@ class TextTable:
 
     def _fast(self, chunk: bytes, usecols: list[int] | None,
               kw: dict[str, object]) -> _Block | None:
+        from imunoise.recording.fastparse import parse_block
+
+        plain = parse_block(chunk, self.n_columns, self.delimiter)
+        if plain is not None:  # a plain numeric block: the compiled parser (same values)
+            return _Block(plain if usecols is None else plain[:, usecols], None)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             try:

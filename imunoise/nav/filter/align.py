@@ -34,7 +34,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.stats import chi2
 
 from imunoise.constants import OMEGA_EARTH
 from imunoise.errors import InputError
@@ -42,6 +41,7 @@ from imunoise.geo import attitude, earth
 from imunoise.nav.measurements.kinds.gnss_position import GNSS_WHITE_FLOOR
 from imunoise.nav.measurements.layout import StateLayout
 from imunoise.noise.models import NoiseModel
+from imunoise.stats import chi2
 
 __all__ = ["GNSS_WHITE_FLOOR", "MOTION_HEADING_MARGIN", "MOTION_TILT_MARGIN", "Init",
            "StaticDetector",

@@ -175,7 +175,7 @@ def gate_thresholds(alpha: float, m_max: int) -> np.ndarray:
 
 @lru_cache(maxsize=32)
 def _thresholds(alpha: float, m_max: int) -> np.ndarray:
-    from scipy.stats import chi2
+    from imunoise.stats import chi2
 
     out = np.zeros(m_max + 1)
     for m in range(1, m_max + 1):

@@ -307,7 +307,7 @@ class ConsistencyMonitor:
     def add(self, l_t: np.ndarray, l_kind: np.ndarray, l_nis: np.ndarray, l_dof: np.ndarray,
             l_st: np.ndarray, *_: Any) -> None:
         """Add the next update-log entries (time, kind, NIS, rows, status)."""
-        from scipy.stats import chi2
+        from imunoise.stats import chi2
 
         for u, tr in self.tracks.items():
             sel = (l_kind == u) & (l_st != S_NUMERICAL)

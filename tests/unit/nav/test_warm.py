@@ -11,7 +11,6 @@ import numpy as np
 
 from imunoise.nav.filter import ekf, loop, warm
 from imunoise.nav.inputs import GnssInput
-
 from imunoise.simulate.drive import load_noise_model
 from tests.nav_helpers import static_imu
 
