@@ -200,8 +200,13 @@ Speed: the loop is one numba function (:func:`imunoise.nav.filter.loop.run`) cal
 through first-class function pointers; ``benchmarks/nav_bench.py`` (1 h at 200 Hz, 1 Hz GNSS,
 10 Hz wheels) prints the IMU epochs/s against its target and against the figures of the loop
 with inline measurements (≈ 4.8e5 "ins15", 3.7e5 "ins21" on the 2-core development machine),
-after a one-off compilation of ≈ 30-60 s (cached on disk). The three GNSS error states cost
+after a one-off compilation of ≈ 30-40 s (cached on disk; on a cold cache the loop compiles in
+a second process meanwhile, :mod:`imunoise.nav.filter.warm`). The three GNSS error states cost
 ≈ 13 % (CPU time, measured with the inline loop).
+
+Long records: :func:`run_stream` filters a record given in chunks with bounded memory and the
+same result bit for bit (:mod:`imunoise.nav.filter.session`); ``smooth = True`` adds the
+Rauch-Tung-Striebel smoother (:mod:`imunoise.nav.filter.smoother`).
 """
 
 from __future__ import annotations

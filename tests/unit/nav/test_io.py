@@ -344,7 +344,8 @@ def test_navigate_cli_end_to_end(drive: drv.Drive, files: dict[str, Path], tmp_p
     np.testing.assert_allclose(c["lat [deg]"], np.degrees(res.lla[:, 0]), rtol=1e-13)
     np.testing.assert_allclose(c["yaw [deg]"], np.degrees(res.rpy[:, 2]), rtol=1e-11,
                                atol=1e-12)
-    np.testing.assert_allclose(c["sigma_e [m]"], res.sigma_pos[:, 1], rtol=1e-11)
+    # σ columns at 6 significant digits: relative error ≤ 5e-6 (half a unit of the 6th digit)
+    np.testing.assert_allclose(c["sigma_e [m]"], res.sigma_pos[:, 1], rtol=5e-6)
     np.testing.assert_allclose(c["bg_z [rad/s]"], res.b_g[:, 2], rtol=1e-11, atol=1e-300)
     # e/n/u are in the truth's frame 0: compare with the truth's own e/n/u (metres-level
     # agreement = the filter error, far below the 100 m the wrong origin would give)
