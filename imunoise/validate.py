@@ -14,8 +14,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from imunoise.errors import InputError
 
-__all__ = ["ORTHO_TOL", "check_float", "check_taus", "nonneg", "real", "rotation_matrix", "shaped",
-           "unit_quat", "vec", "whole"]
+__all__ = ["ORTHO_TOL", "check_float", "check_number", "check_taus", "nonneg", "number_tuple",
+           "real", "rotation_matrix", "shaped", "unit_quat", "vec", "whole"]
 
 Array = NDArray[np.float64]
 
@@ -116,6 +116,41 @@ def check_float(name: str, value: Any, *, positive: bool = False) -> float:
         raise InputError(f"{name}: must be {'> 0' if positive else '>= 0'}, got {v!r}")
     return v
 
+
+
+def check_number(name: str, value: Any, *, positive: bool = False,
+                 nonnegative: bool = False) -> float:
+    """``value`` as a finite float (bools refused), optionally > 0 or >= 0; InputError names it."""
+    if isinstance(value, bool) or (not isinstance(value, int | float)
+                                   and not hasattr(value, "__float__")):
+        raise InputError(f"{name}: expected a number, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise InputError(f"{name}: must be a finite number, got {value!r}")
+    if positive and v <= 0.0:
+        raise InputError(f"{name}: must be > 0, got {value!r}")
+    if nonnegative and v < 0.0:
+        raise InputError(f"{name}: must be >= 0, got {value!r}")
+    return v
+
+
+def number_tuple(name: str, value: Any, n: int, *,
+                 nonnegative: bool = False) -> tuple[float, ...]:
+    """``value`` as a tuple of ``n`` finite floats (:func:`check_number` each, named
+    ``name[i]``); InputError for a string, a scalar or the wrong length."""
+    if isinstance(value, str | bytes):
+        raise InputError(f"{name}: expected {n} numbers, got {value!r}")
+    try:
+        items = tuple(value)
+    except TypeError:
+        raise InputError(f"{name}: expected {n} numbers, got {value!r}") from None
+    if len(items) != n:
+        raise InputError(f"{name}: expected {n} numbers, got {len(items)}: {value!r}")
+    return tuple(check_number(f"{name}[{i}]", v, nonnegative=nonnegative)
+                 for i, v in enumerate(items))
 
 
 def check_taus(taus: Any, name: str = "taus", any_shape: bool = False) -> np.ndarray:

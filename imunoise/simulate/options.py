@@ -9,7 +9,6 @@ construction so that a scenario file is refused before a long trajectory is comp
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
@@ -19,6 +18,7 @@ from imunoise.errors import InputError
 from imunoise.nav.mounting import Mounting
 from imunoise.simulate.noise import BIAS_INSTABILITY_MODES
 from imunoise.simulate.vibration import Vibration
+from imunoise.validate import check_number, number_tuple
 
 __all__ = ["BIAS_INSTABILITY_MODES", "IMU_OUTPUTS", "WHEEL_NAMES", "GnssOptions", "ImuOptions",
            "Vibration", "WheelOptions", "check_bool", "check_number"]
@@ -30,25 +30,6 @@ IMU_OUTPUTS: tuple[str, ...] = ("rate", "increment")
 WHEEL_NAMES: tuple[str, ...] = ("FL", "FR", "BL", "BR")
 
 
-def check_number(name: str, value: Any, *, positive: bool = False,
-                 nonnegative: bool = False) -> float:
-    """``value`` as a finite float (bools refused), optionally > 0 or >= 0; InputError names it."""
-    if isinstance(value, bool) or (not isinstance(value, int | float)
-                                   and not hasattr(value, "__float__")):
-        raise InputError(f"{name}: expected a number, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise InputError(f"{name}: must be a finite number, got {value!r}")
-    if positive and v <= 0.0:
-        raise InputError(f"{name}: must be > 0, got {value!r}")
-    if nonnegative and v < 0.0:
-        raise InputError(f"{name}: must be >= 0, got {value!r}")
-    return v
-
-
 def check_bool(name: str, value: Any) -> bool:
     """``value`` if it is a bool; InputError naming ``name`` otherwise."""
     if not isinstance(value, bool):
@@ -57,15 +38,7 @@ def check_bool(name: str, value: Any) -> bool:
 
 
 def _vector(name: str, value: Any, n: int) -> tuple[float, ...]:
-    if isinstance(value, str | bytes):
-        raise InputError(f"{name}: expected {n} numbers, got {value!r}")
-    try:
-        items = tuple(value)
-    except TypeError:
-        raise InputError(f"{name}: expected {n} numbers, got {value!r}") from None
-    if len(items) != n:
-        raise InputError(f"{name}: expected {n} numbers, got {len(items)}: {value!r}")
-    return tuple(check_number(f"{name}[{i}]", v) for i, v in enumerate(items))
+    return number_tuple(name, value, n)
 
 
 def _outages(value: Any, name: str = "outages") -> tuple[tuple[float, float], ...]:

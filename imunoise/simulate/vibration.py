@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 
 from imunoise.errors import InputError
+from imunoise.validate import check_number, number_tuple
 
 __all__ = ["Vibration", "interval_mean_sin", "rpm_phase", "vibration_means"]
 
@@ -61,38 +62,10 @@ __all__ = ["Vibration", "interval_mean_sin", "rpm_phase", "vibration_means"]
 _BLOCK = 16384
 
 
-def check_number(name: str, value: Any, *, positive: bool = False,
-                 nonnegative: bool = False) -> float:
-    """``value`` as a finite float (bools refused), optionally > 0 or >= 0; InputError names it."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise InputError(f"{name}: expected a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise InputError(f"{name}: must be a finite number, got {value!r}")
-    if positive and v <= 0.0:
-        raise InputError(f"{name}: must be > 0, got {value!r}")
-    if nonnegative and v < 0.0:
-        raise InputError(f"{name}: must be >= 0, got {value!r}")
-    return v
-
-
-def _vec(name: str, value: Any, n: int, *, nonnegative: bool = False) -> tuple[float, ...]:
-    if isinstance(value, str | bytes):
-        raise InputError(f"{name}: expected {n} numbers, got {value!r}")
-    try:
-        items = tuple(value)
-    except TypeError:
-        raise InputError(f"{name}: expected {n} numbers, got {value!r}") from None
-    if len(items) != n:
-        raise InputError(f"{name}: expected {n} numbers, got {len(items)}: {value!r}")
-    return tuple(check_number(f"{name}[{i}]", v, nonnegative=nonnegative)
-                 for i, v in enumerate(items))
-
-
 def _rpm(value: Any) -> float | tuple[tuple[float, float], ...]:
     if not isinstance(value, tuple | list | np.ndarray):
         return check_number("rpm", value, nonnegative=True)
-    pts = [_vec(f"rpm[{i}]", p, 2) for i, p in enumerate(value)]
+    pts = [number_tuple(f"rpm[{i}]", p, 2) for i, p in enumerate(value)]
     if not pts:
         raise InputError("rpm: expected a number or a list of [t_s, rpm] pairs, got []")
     for i, (t, r) in enumerate(pts):
@@ -144,10 +117,12 @@ class Vibration:
         h = self.harmonics
         if isinstance(h, str | bytes) or not isinstance(h, Sequence | np.ndarray) or not len(h):
             raise InputError(f"harmonics: expected a non-empty list of numbers, got {h!r}")
-        object.__setattr__(self, "harmonics", _vec("harmonics", h, len(h), nonnegative=True))
+        object.__setattr__(self, "harmonics",
+                           number_tuple("harmonics", h, len(h), nonnegative=True))
         for name in ("accel", "gyro", "road_accel", "road_gyro"):
-            object.__setattr__(self, name, _vec(name, getattr(self, name), 3, nonnegative=True))
-        lo, hi = _vec("road_band_hz", self.road_band_hz, 2)
+            object.__setattr__(self, name,
+                               number_tuple(name, getattr(self, name), 3, nonnegative=True))
+        lo, hi = number_tuple("road_band_hz", self.road_band_hz, 2)
         if not 0.0 < lo < hi:
             raise InputError(f"road_band_hz: expected 0 < f_lo < f_hi, got [{lo!r}, {hi!r}]")
         object.__setattr__(self, "road_band_hz", (lo, hi))
