@@ -66,9 +66,21 @@ def test_smoothed_covariance_is_consistent(tunnel: dict[str, Any]) -> None:
     out = ok & (es.time > a) & (es.time < b)
     assert 1.0 <= float(np.mean(es.nees_pos[out])) <= 10.0  # measured 4.1
     assert 1.0 <= float(np.mean(es.nees_pos[ok])) <= 10.0
-    # the smoothed σ is below the forward σ in the outage (later fixes inform it)
+    # the smoothed σ is below the forward σ in the outage (later fixes inform it) — and far
+    # below it: the RTS covariance recursion, not the forward P, is what is reported. Largest
+    # horizontal 1σ in the tunnel: forward 11.26 m, smoothed 0.73 m (ratio 0.065); at the
+    # middle 2.34 m vs 0.66 m (0.28: about the forward σ of half the outage, combined with the
+    # backward information); bounds 0.25 and 0.5.
     sel = (tunnel["smo"].time > a) & (tunnel["smo"].time < b)
-    assert np.all(tunnel["smo"].sigma_pos[sel, :2] <= tunnel["fwd"].sigma_pos[sel, :2] + 1e-12)
+    sf = np.hypot(tunnel["fwd"].sigma_pos[sel, 0], tunnel["fwd"].sigma_pos[sel, 1])
+    ss = np.hypot(tunnel["smo"].sigma_pos[sel, 0], tunnel["smo"].sigma_pos[sel, 1])
+    assert np.all(ss <= sf + 1e-12)
+    assert ss.max() <= 0.25 * sf.max()
+    mid = int(np.argmin(np.abs(tunnel["smo"].time[sel] - 0.5 * (a + b))))
+    assert ss[mid] <= 0.5 * sf[mid]
+    # and it is the right size: horizontal error / σ over the outage, RMS 1.01 (consistent: 1)
+    eh = np.hypot(es.err_ned[sel, 0], es.err_ned[sel, 1])
+    assert 0.5 <= float(np.sqrt(np.mean((eh / ss) ** 2))) <= 2.0
     assert any("smoother: Rauch-Tung-Striebel" in w for w in tunnel["smo"].warnings)
 
 
