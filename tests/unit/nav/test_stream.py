@@ -163,3 +163,25 @@ def test_stream_input_errors(parking: dict[str, Any]) -> None:
         list(ekf.run_stream(back, parking["model"], cfg, inp.gnss, inp.wheels))
     with pytest.raises(InputError, match="chunk: expected a positive"):
         list(ekf.run_stream(pieces, parking["model"], cfg, inp.gnss, inp.wheels, chunk=0))
+
+
+def test_navigate_error_mid_stream_leaves_no_file(tmp_path: Path, parking: dict[str, Any],
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """A bad sample deep in imu.csv (read in the filter's worker thread): exit 2, the message
+    names the file and line, and neither traj.csv nor traj.csv.part is left behind."""
+    from imunoise.cli import main
+
+    files = drv.write_drive(parking["drive"], tmp_path / "d")
+    lines = files["imu.csv"].read_text().splitlines(keepends=True)
+    first = next(i for i, ln in enumerate(lines) if ln[:1].isdigit())
+    k = first + 20000
+    lines[k] = lines[k].replace(",", ",abc,", 1).replace(",abc,", ",x", 1)
+    files["imu.csv"].write_text("".join(lines))
+    out = tmp_path / "traj.csv"
+    code = main(["navigate", "--imu", str(files["imu.csv"]), "--gnss", str(files["gnss.csv"]),
+                 "--wheels", str(files["wheels.csv"]), "--datasheet", "adis16465-1",
+                 "--drive-json", str(files["drive.json"]), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert f"imu.csv line {k + 1}" in err and "expected a number" in err
+    assert not out.exists() and not (tmp_path / "traj.csv.part").exists()
