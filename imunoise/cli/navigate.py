@@ -76,6 +76,7 @@ def navigate(args: argparse.Namespace) -> int:
     from imunoise.nav.filter import warm
 
     warm.start()  # cold numba cache: compile the filter loop in a second process meanwhile
+    warm.compile_late_callees()
     from imunoise.nav import evaluate, io
     from imunoise.nav.filter import ekf
     from imunoise.nav.mounting import apply_gnss_offset, apply_mounting

@@ -377,7 +377,7 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, static: np.ndarray, kst
                     out_flag)
             io += 1
         if smooth and not pending:  # the first node: the initial state
-            _node(0, t[0], kofs, False, pos, v, q, sens, P, P, Phi, dxs, node_f, node_i,
+            _node(nnode, t[0], kofs, pending, pos, v, q, sens, P, P, Phi, dxs, node_f, node_i,
                   node_P)
             nnode = 1
             cf[CF_T_NODE] = t[0]
@@ -574,12 +574,12 @@ def run(t: np.ndarray, dth: np.ndarray, dvl: np.ndarray, static: np.ndarray, kst
                     dxs[i] = 0.0
                     for j in range(n):
                         Phi[i, j] = 1.0 if i == j else 0.0
-                _node(nnode, tk, kofs + k, False, pos, v, q, sens, P, P, Phi, dxs, node_f,
+                _node(nnode, tk, kofs + k, pending, pos, v, q, sens, P, P, Phi, dxs, node_f,
                       node_i, node_P)
                 nnode += 1
                 cf[CF_T_NODE] = tk
             elif node:
-                _node(nnode, tk, kofs + k, True, pos, v, q, sens, P, Pm, Phi, dxs, node_f,
+                _node(nnode, tk, kofs + k, not pending, pos, v, q, sens, P, Pm, Phi, dxs, node_f,
                       node_i, node_P)
                 nnode += 1
                 cf[CF_T_NODE] = tk

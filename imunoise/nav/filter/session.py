@@ -393,6 +393,7 @@ def run_chunks(chunks: Iterable[ImuInput], noise_model: NoiseModel, cfg: Any,
     from imunoise.nav.filter import warm
 
     warm.start()  # a cold cache: the loop compiles in a second process meanwhile
+    warm.compile_late_callees()
     src = _Source(chunks)
     first = src.next()
     if first is None:

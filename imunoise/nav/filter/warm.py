@@ -7,7 +7,9 @@ kernels it calls; it depends on the measurement units only through their signatu
 (``PREDICT_SIG``/``INIT_SIG``), so it can be compiled with an explicit signature
 (:func:`loop_signature`) without them. :func:`start` launches ``python -m
 imunoise.nav.filter.warm`` when the cache holds no loop yet; the caller goes on (reading
-files, compiling the units, the static detector, the writer) and calls :func:`wait` before
+files, compiling the kernels the loop calls last (:func:`compile_late_callees`, which the
+second process then loads from the cache), the units, the static detector, the writer) and
+calls :func:`wait` before
 its first call of the loop, which then loads the loop from the cache. On the 2-core machine
 this runs the two halves of the compilation side by side. Nothing changes the compiled
 code: the subprocess compiles exactly what the caller would (the test
@@ -25,12 +27,14 @@ import threading
 from pathlib import Path
 from typing import Any
 
-__all__ = ["TIMEOUT_S", "cached", "loop_signature", "start", "wait"]
+__all__ = ["TIMEOUT_S", "cached", "compile_late_callees", "late_callees", "loop_signature",
+           "start", "wait"]
 
 #: Longest wait for the background compilation, s.
 TIMEOUT_S = 180.0
 
 _proc: subprocess.Popen[bytes] | None = None
+_started = False
 _lock = threading.Lock()
 
 
@@ -55,6 +59,35 @@ def loop_signature() -> tuple[Any, ...]:
             f64, f2, f2, i2, f4)
 
 
+def late_callees() -> list[tuple[Any, tuple[Any, ...]]]:
+    """The kernels the loop calls last in its source, with the signatures it calls them with:
+    this process compiles them (:func:`compile_late_callees`) while the second one compiles the
+    loop from the top, which then finds them in the cache."""
+    from numba import types
+
+    from imunoise.nav.filter import dynamics, loop
+
+    f1, f2 = types.float64[::1], types.float64[:, ::1]
+    i1 = types.int64[::1]
+    i64, f64 = types.int64, types.float64
+    return [
+        (loop._inject_keep_means, (f1, f1, f1, f1, f1, i1, i1, i64, i64, i1, i1, f1)),
+        (dynamics.inflate_for, (f2, f2, f1, f1, i64, f1, f64, f2, f2, f2)),
+        (dynamics.kf_update, (f2, f2, f1, f1, i64, f64, f1, f2, f2, f2, f2, f2)),
+        (loop._phi_step, (f2, f2, f2, f1, f2)),
+        (dynamics.propagate_gm, (f2, f2, f2, f1, f64, f2, f2, f1, f2, f2, f2, i64, f1, f1)),
+    ]
+
+
+def compile_late_callees() -> None:
+    """Compile :func:`late_callees` here when :func:`start` launched the second process (no-op
+    otherwise: with a warm cache there is nothing to compile)."""
+    if not _started:
+        return
+    for fn, sig in late_callees():
+        fn.compile(sig)
+
+
 def _cache_dir() -> Path | None:
     d = os.environ.get("NUMBA_CACHE_DIR")
     return Path(d) if d else None
@@ -70,18 +103,20 @@ def cached() -> bool:
 
 def start() -> None:
     """Launch the background compilation unless the loop is cached (or one is running)."""
-    global _proc
+    global _proc, _started
     if os.environ.get("IMUNOISE_NO_WARM") or (os.cpu_count() or 1) < 2:
         return
     with _lock:
         if _proc is not None or cached():
             return
         try:
+            _started = True
             _proc = subprocess.Popen([sys.executable, "-m", "imunoise.nav.filter.warm"],
                                      stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                      stderr=subprocess.DEVNULL, env=dict(os.environ))
         except OSError:
             _proc = None
+            _started = False
 
 
 def wait() -> None:
