@@ -2,13 +2,15 @@
 
 ``imunoise navigate --imu imu.csv --gnss gnss.csv [--wheels wheels.csv]
 (--datasheet NAME | --analysis JSON | --spec TOML) [--config nav.toml] [--drive-json
-drive.json] [--layout ins15|ins21] --out traj.csv [--truth truth.csv] [--json]
+drive.json] [--layout ins15|ins21] --out traj.csv [--truth truth.csv] [--smooth] [--json]
 [--allow-inconsistent]``
 
-An adapter only: read the files (:mod:`imunoise.nav.io`), build the configuration
-(:mod:`imunoise.nav.config`: ``drive.json`` geometry first, then the nav TOML, then
-``--layout``), run :func:`imunoise.nav.filter.ekf.run`, write ``traj.csv`` and print a summary
-(:mod:`imunoise.nav.evaluate` with ``--truth``). Errors are one ``imunoise: error: ...`` line
+An adapter only: read the files (:mod:`imunoise.nav.io`; the IMU file block by block), build
+the configuration (:mod:`imunoise.nav.config`: ``drive.json`` geometry first, then the nav
+TOML, then ``--layout``), run :func:`imunoise.nav.filter.ekf.run_stream` in a worker thread
+(its compiled loop releases the GIL) while this thread appends each chunk to ``traj.csv``
+(:class:`imunoise.nav.io.TrajectoryWriter`), and print a summary (:mod:`imunoise.nav.evaluate`
+with ``--truth``). Errors are one ``imunoise: error: ...`` line
 (raised as :class:`~imunoise.errors.ImunoiseError`, printed by :func:`imunoise.cli.main`).
 
 Exit status: 0; 2 for an input error; :data:`EXIT_INCONSISTENT` (3) when the filter's verdict
