@@ -191,7 +191,7 @@ def _imu_columns(path: str | os.PathLike[str],
 
 
 def iter_imu(path: str | os.PathLike[str], *, kind: str | None = None,
-             units: Mapping[str, str] | None = None, rows: int = 65536) -> Iterator[Any]:
+             units: Mapping[str, str] | None = None, rows: int = 16384) -> Iterator[Any]:
     """:func:`read_imu` in chunks of about ``rows`` samples (bounded memory; every chunk an
     :class:`~imunoise.nav.filter.ekf.ImuInput` of ≥ 2 samples, times increasing across
     chunks), for :func:`imunoise.nav.filter.ekf.run_stream`. Same checks and messages as

@@ -292,6 +292,8 @@ def iter_table(path: str | os.PathLike[str], columns: Sequence[Column], *,
         reader.close()
         yield read_table(p, columns, unit_overrides=unit_overrides, time_column=time_column)
         return
+    # blocks of about ``rows`` lines (~100 bytes each), not the 16 MB of a whole-file read
+    tab.block_bytes = min(_textio.CHUNK_BYTES, max(1 << 16, 128 * int(rows)))
     cols = [j for _, j, _, _ in found]
     prev: tuple[float, int] | None = None
     pend: list[np.ndarray] = []

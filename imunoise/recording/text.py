@@ -253,6 +253,8 @@ class TextTable:
         else:
             self.n_columns = len(_split(sample[0], self.delimiter))
         self._first_line = data_i + 1
+        #: Text per parse block (:meth:`iter_blocks`); streaming readers set it smaller.
+        self.block_bytes = CHUNK_BYTES
         self._rest = head[starts[data_i]:]
 
     @staticmethod
@@ -292,7 +294,7 @@ class TextTable:
         try:
             while True:
                 if not block:
-                    block = self._stream.read(CHUNK_BYTES)
+                    block = self._stream.read(self.block_bytes)
                     if not block:
                         return
                 if not block.endswith(b"\n"):

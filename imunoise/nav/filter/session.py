@@ -54,7 +54,7 @@ from imunoise.noise.models import NoiseModel
 __all__ = ["CHUNK", "LOG_CAPACITY", "RATE_SAMPLES", "run_chunks"]
 
 #: IMU epochs per loop call and per yielded result when streaming.
-CHUNK = 16384
+CHUNK = 8192
 #: Update-log buffer of one loop call (the loop returns early when it is full).
 LOG_CAPACITY = 65536
 #: Samples whose median interval sets the nominal IMU rate.
