@@ -48,27 +48,25 @@ def _parse(buf: np.ndarray, n_columns: int, delim: int, pow10: np.ndarray,
             nd = 0  # significant digits in w
             e10 = 0
             seen = False
-            while i < n and 48 <= buf[i] <= 57:
-                d = buf[i] - 48
+            dot = False
+            while i < n:  # digits, with at most one decimal point among them
+                c = buf[i]
+                if c == 46 and not dot:
+                    dot = True
+                    i += 1
+                    continue
+                if not 48 <= c <= 57:
+                    break
+                d = c - 48
                 seen = True
                 if nd > 0 or d != 0:
                     if nd >= 15:
                         return -1
                     w = w * 10 + d
                     nd += 1
-                i += 1
-            if i < n and buf[i] == 46:
-                i += 1
-                while i < n and 48 <= buf[i] <= 57:
-                    d = buf[i] - 48
-                    seen = True
-                    if nd > 0 or d != 0:
-                        if nd >= 15:
-                            return -1
-                        w = w * 10 + d
-                        nd += 1
+                if dot:
                     e10 -= 1
-                    i += 1
+                i += 1
             if not seen:
                 return -1
             if i < n and (buf[i] == 101 or buf[i] == 69):
