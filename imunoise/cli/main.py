@@ -1,8 +1,8 @@
 """The ``imunoise`` command line (an adapter: parse → library call → table/JSON).
 
 One module per command (:mod:`.allan`, :mod:`.analyze`, :mod:`.units`, :mod:`.datasheets`,
-:mod:`.serve`, :mod:`.q`, :mod:`.simulate`, :mod:`.navigate`), each adding its subparser;
-the shared options live in :mod:`._common`. Errors in the input are reported as one
+:mod:`.serve`, :mod:`.q`, :mod:`.simulate`, :mod:`.navigate`, :mod:`.compile`), each adding
+its subparser; the shared options live in :mod:`._common`. Errors in the input are reported as one
 ``imunoise: error: ...`` line on stderr with exit status 2, never as a traceback.
 """
 
@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 from imunoise import __version__
 from imunoise.cli import allan, analyze, datasheets, navigate, q, serve, simulate, units
+from imunoise.cli import compile as compile_cmd
 from imunoise.errors import ImunoiseError
 
 __all__ = ["build_parser", "main"]
@@ -25,7 +26,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="imunoise", description=__doc__.split("\n")[0])
     p.add_argument("--version", action="version", version=f"imunoise {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for command in (allan, analyze, units, datasheets, serve, q, simulate, navigate):
+    for command in (allan, analyze, units, datasheets, serve, q, simulate, navigate,
+                    compile_cmd):
         command.add_parser(sub)
     return p
 

@@ -77,7 +77,11 @@ def navigate(args: argparse.Namespace) -> int:
     """Run the command (``args`` from :func:`add_parser`'s parser); returns the exit status."""
     from imunoise.nav.filter import warm
 
+    cold = not warm.cached()
     warm.start()  # cold numba cache: compile the filter loop in a second process meanwhile
+    if cold:
+        print("imunoise: note: compiling the numba kernels on this first run (about a minute; "
+              "once per install: 'imunoise compile' does it ahead)", file=sys.stderr)
     warm.compile_late_callees()
     from imunoise.nav import evaluate, io
     from imunoise.nav.filter import ekf

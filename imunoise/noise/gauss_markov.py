@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import brentq, least_squares
 
 from imunoise.errors import InputError
 from imunoise.serialize import jsonable
@@ -55,8 +54,29 @@ def _gm_dg(u: float) -> float:
     return -1.0 / u**2 + (3.0 - 4.0 * e1 + e2) / u**3 - (4.0 * e1 - 2.0 * e2) / (2.0 * u**2)
 
 
+def _bisect_root(f: Any, lo: float, hi: float) -> float:
+    """Root of ``f`` in [lo, hi] (a sign change) by bisection to the last bit of a double.
+
+    Plain Python, so that importing this module does not load ``scipy.optimize`` (~16 MB of
+    resident memory in every ``imunoise navigate`` run); the tests compare it with
+    ``scipy.optimize.brentq``.
+    """
+    f_lo = f(lo)
+    while True:
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            return lo if abs(f_lo) <= abs(f(hi)) else hi
+        f_mid = f(mid)
+        if f_mid == 0.0:
+            return mid
+        if (f_mid < 0.0) == (f_lo < 0.0):
+            lo, f_lo = mid, f_mid
+        else:
+            hi = mid
+
+
 #: τ of the GM ADEV peak in units of T_c (≈ 1.8926), solved from the GM AVAR formula.
-GM_PEAK_TAU: float = float(brentq(_gm_dg, 1.0, 3.0, xtol=1e-14))
+GM_PEAK_TAU: float = _bisect_root(_gm_dg, 1.0, 3.0)
 #: GM ADEV peak in units of sqrt(q T_c) (≈ 0.43654; = 0.61736 σ since q T_c = 2σ²).
 GM_PEAK_ADEV: float = math.sqrt(float(_gm_g(np.array([GM_PEAK_TAU]))[0]))
 @dataclass(frozen=True)
@@ -191,6 +211,8 @@ def bias_instability_gm(
         return r
 
     x0 = np.full(n_terms, math.log(floor**2 / (2.0 * GM_PEAK_ADEV**2 * n_terms)))
+    from scipy.optimize import least_squares  # lazily: see _bisect_root
+
     sol = least_squares(resid, x0, xtol=1e-12, ftol=1e-12)
     err = float(np.max(np.abs(np.exp(resid(sol.x)) - 1.0)))
     if err > tolerance:

@@ -34,6 +34,8 @@ __all__ = ["CHUNK_BYTES", "LineMap", "Reader", "TextTable", "open_source", "reso
 
 #: Size of one parse block, bytes (blocks always end at a newline).
 CHUNK_BYTES: int = 16 << 20
+#: First read of the header scan, bytes (doubled while the header and 20 data lines are not in).
+HEAD_BYTES: int = 64 << 10
 #: Candidate delimiters, tried in this order; none found means "runs of whitespace".
 DELIMITERS: tuple[str, ...] = (",", "\t", ";", "|")
 _MAGIC: tuple[tuple[bytes, str], ...] = (
@@ -204,20 +206,29 @@ class TextTable:
     def __init__(self, stream: BinaryIO, label: str) -> None:
         self._stream = stream
         self.label = label
-        head = stream.read(CHUNK_BYTES)
+        # The header scan reads small pieces (HEAD_BYTES, doubling): the data region is then
+        # read in blocks of block_bytes, so a streaming reader never holds CHUNK_BYTES at once.
+        step = HEAD_BYTES
+        head = stream.read(step)
+        eof = not head
+        while not head.strip() and not eof:  # leading blank lines: read on
+            step = min(2 * step, CHUNK_BYTES)
+            more = stream.read(step)
+            eof = not more
+            head += more
         if head.startswith(b"\xef\xbb\xbf"):
             head = head[3:]
         if not head.strip():
             raise RecordingError(f"{label} is empty")
         sniff_binary(head, label)
-        eof = False
         starts: list[int] = []  # byte offset of each scanned line
         content: list[int] = []  # indices of lines that hold something besides comments
         pos = 0
         while len(content) < 21:  # scan just far enough for the header and a few data lines
             end = head.find(b"\n", pos)
             if end < 0 and not eof:
-                more = stream.read(CHUNK_BYTES)
+                step = min(2 * step, CHUNK_BYTES)
+                more = stream.read(step)
                 eof = not more
                 head += more
                 continue

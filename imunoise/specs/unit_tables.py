@@ -3,7 +3,11 @@
 Everything here is plain data read by the parser in :mod:`imunoise.specs.units`, which re-exports
 the public names (:data:`KINDS`, :data:`UNIT_SPELLINGS`, :data:`UREG`, :class:`KindInfo`):
 
-* :data:`_DEFINITIONS` and the pint registry built from them, :data:`UREG`;
+* :data:`_DEFINITIONS`, the one source of the unit factors, in pint's definition syntax
+  (``name = <factor> * <units> = alias``, prefixes ``milli- = 1e-3 = m-``).
+  :mod:`imunoise.specs.units` derives its own unit table from these lines and evaluates unit
+  expressions with it, without pint; :data:`UREG`, a pint registry holding the same lines, is
+  built (and pint imported) only when it is first accessed (a module ``__getattr__``);
 * :data:`_BASE_TABLE` and what is derived from it: the accepted unit words and their prefixes;
 * :data:`_KIND_TABLE` → :data:`KINDS`: dimension, SI unit, display units and text of each kind;
 * the character maps, regular expressions and qualifier words of the lexer.
@@ -13,16 +17,19 @@ from __future__ import annotations
 
 import math
 import re
+import threading
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-
-import pint
+from typing import TYPE_CHECKING
 
 from imunoise.constants import DEG, HOUR, MINUTE, STANDARD_GRAVITY
 
 # ------------------------------------------------------------------------------- registry
 
+# The units, in pint's definition syntax: "name = <number> [* or / <unit> [** <int>]]... = alias",
+# "prefix- = <number> = symbol-", a base unit "name = [dimension]". The one source of every
+# factor: imunoise.specs.units builds its evaluator's table from these lines, UREG is pint's.
 _DEFINITIONS = (
     "second = [time] = s = sec", "meter = [length] = m = metre", "radian = [angle] = rad",
     "nano- = 1e-9 = n-", "micro- = 1e-6 = u-", "milli- = 1e-3 = m-", "centi- = 1e-2 = c-",
@@ -38,17 +45,63 @@ _DEFINITIONS = (
 )
 
 
+if TYPE_CHECKING:
+    import pint
+
+    #: The pint registry of :data:`_DEFINITIONS`: SI base units plus ``[angle]`` (radian) as a
+    #: base dimension; ``g`` is standard gravity (the registry has no gram). Built on first
+    #: access by :func:`__getattr__` (importing pint then); the package itself never uses it.
+    UREG: pint.UnitRegistry
+
+_REGISTRY_LOCK = threading.Lock()
+
+
 def _build_registry() -> pint.UnitRegistry:
-    """An empty pint registry holding exactly the units datasheets use (built once)."""
+    """A new empty pint registry holding exactly the units of :data:`_DEFINITIONS`.
+
+    Returns
+    -------
+    pint.UnitRegistry
+        The registry; pint is imported here, and only here.
+    """
+    import pint
+
     reg: pint.UnitRegistry = pint.UnitRegistry(None)
     for line in _DEFINITIONS:
         reg.define(line)
     return reg
 
 
-#: The module's pint registry: SI base units plus ``[angle]`` (radian) as a base dimension;
-#: ``g`` is standard gravity (the registry has no gram).
-UREG: pint.UnitRegistry = _build_registry()
+if not TYPE_CHECKING:  # hidden from type checkers, for which UREG is declared above: a
+    # module __getattr__ would make any misspelt attribute of this module valid to them
+
+    def __getattr__(name: str) -> pint.UnitRegistry:
+        """Build :data:`UREG` on first access (PEP 562): importing this module needs no pint.
+
+        Parameters
+        ----------
+        name : str
+            The attribute looked up: ``"UREG"``; any other name raises.
+
+        Returns
+        -------
+        pint.UnitRegistry
+            The module's registry, built once and then kept as the module attribute ``UREG``.
+
+        Raises
+        ------
+        AttributeError
+            For any other name.
+        """
+        if name != "UREG":
+            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+        with _REGISTRY_LOCK:
+            reg: pint.UnitRegistry | None = globals().get("UREG")
+            if reg is None:
+                reg = _build_registry()
+                globals()["UREG"] = reg
+        return reg
+
 
 # pint unit, metric prefixes it takes (n u m c k M), accepted spellings. The text is normalised
 # first: micro sign and Greek mu → "u"; "º", "˚" → "°"; "·", "×" → "*".

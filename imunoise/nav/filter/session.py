@@ -54,11 +54,11 @@ from imunoise.noise.models import NoiseModel
 __all__ = ["CHUNK", "LOG_CAPACITY", "RATE_SAMPLES", "run_chunks"]
 
 #: IMU epochs per loop call and per yielded result when streaming.
-CHUNK = 8192
+CHUNK = 4096
 #: Update-log buffer of one loop call (the loop returns early when it is full).
-LOG_CAPACITY = 65536
+LOG_CAPACITY = 16384
 #: Samples whose median interval sets the nominal IMU rate.
-RATE_SAMPLES = 65536
+RATE_SAMPLES = 16384
 #: Smoother node buffer of one loop call.
 NODE_CAPACITY = 1024
 

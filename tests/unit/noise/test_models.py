@@ -60,6 +60,17 @@ class TestGaussMarkovConstants:
         assert GM_PEAK_ADEV == pytest.approx(adev[k], rel=1e-9)
         assert GM_PEAK_ADEV == pytest.approx(0.43654, abs=1e-5)
 
+    def test_peak_tau_matches_brentq(self) -> None:
+        # the module solves it by its own bisection (no scipy.optimize at import): an
+        # independent root finder must agree to its tolerance (measured: < 1e-15)
+        from scipy.optimize import brentq
+
+        from imunoise.noise.gauss_markov import _gm_dg
+
+        ref = brentq(_gm_dg, 1.0, 3.0, xtol=1e-15, rtol=8.9e-16)
+        assert abs(GM_PEAK_TAU - ref) <= 4e-15
+        assert abs(_gm_dg(GM_PEAK_TAU)) < 1e-14
+
     def test_limits(self) -> None:
         gm = GaussMarkov(2.0, 10.0)
         # τ ≪ T: random walk with K² = q; τ ≫ T: white with N² = q T².
