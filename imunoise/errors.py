@@ -12,6 +12,7 @@ __all__ = [
     "ImunoiseError",
     "InputError",
     "InsufficientDataError",
+    "LimitExceededError",
     "RecordingError",
     "UnsupportedFormatError",
 ]
@@ -35,3 +36,9 @@ class InsufficientDataError(InputError):
 
 class UnsupportedFormatError(RecordingError):
     """The file is not of a supported type at all (an image, a PDF, binary bytes in "text")."""
+
+
+class LimitExceededError(RecordingError):
+    """A recording exceeds a read budget of :class:`imunoise.recording.limits.ReadLimits`
+    (decompressed bytes, rows, columns, line, token, blank run or header length); the message
+    names the file, the line where it applies, the limit and its value."""

@@ -28,10 +28,13 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and not value >= 0:
             raise ImunoiseError(f"--{name.replace('_', '-')}: must be >= 0, got {value}")
+    if args.max_json_kb is not None and not args.max_json_kb > 0:
+        raise ImunoiseError(f"--max-json-kb: must be > 0, got {args.max_json_kb}")
     settings = Settings.from_env(data_dir=args.data_dir, workers=args.workers,
                                  dask_scheduler=args.dask, max_queue=args.max_queue,
                                  job_timeout=args.job_timeout, max_attempts=args.max_attempts,
-                                 max_upload_mb=args.max_upload_mb)
+                                 max_upload_mb=args.max_upload_mb,
+                                 max_json_kb=args.max_json_kb)
     where = (f"dask {settings.dask_scheduler}" if settings.dask_scheduler
              else f"{settings.workers} worker processes")
     print(f"imunoise: serving on http://{args.host}:{args.port} (data in "
@@ -61,4 +64,7 @@ def add_parser(sub: Any) -> None:
                                                      "($IMUNOISE_MAX_ATTEMPTS, default 3)")
     sv.add_argument("--max-upload-mb", type=float, help="largest request body, MiB "
                                                         "($IMUNOISE_MAX_UPLOAD_MB, default 1024)")
+    sv.add_argument("--max-json-kb", type=float, help="largest body of the other endpoints "
+                                                      "(POST /process-noise), KiB "
+                                                      "($IMUNOISE_MAX_JSON_KB, default 1024)")
     sv.set_defaults(func=_cmd_serve)

@@ -69,9 +69,10 @@ from imunoise.noise.models import GaussMarkov, NoiseModel
 from imunoise.serialize import JsonMixin
 
 __all__ = [
-    "DEFAULT_LATITUDE", "LAYOUTS", "AxisDiscrete", "DiscreteGM", "ErrorStateModel", "Nominal",
-    "SensorDiscrete", "build", "discrete", "discretize", "error_dynamics", "fill_fns",
-    "nav_block", "normal_gravity", "van_loan",
+    "DEFAULT_LATITUDE", "LAYOUTS", "MAX_GM_TERMS_PER_AXIS", "MAX_STATES", "AxisDiscrete",
+    "DiscreteGM", "ErrorStateModel", "Nominal", "SensorDiscrete", "build", "check_model_size",
+    "discrete", "discretize", "error_dynamics", "fill_fns", "nav_block", "normal_gravity",
+    "van_loan",
 ]
 
 #: Default nominal latitude, rad (45°).
@@ -79,6 +80,16 @@ DEFAULT_LATITUDE: float = 45.0 * DEG
 
 #: Error-state layouts and their core dimension.
 LAYOUTS: dict[str, int] = {"ins15": 15, "ins21": 21}
+
+#: Most Gauss-Markov terms on one sensor axis. A datasheet or an Allan fit gives one to three
+#: (a bias-instability floor and a correlated drift or two); eight is generous, and it bounds
+#: the states a request can ask for (each term is a state, every matrix grows with n²).
+MAX_GM_TERMS_PER_AXIS: int = 8
+
+#: Most error states in all. ``ins21`` plus a few GM terms per axis is ~40-60 states; with the
+#: per-axis bound (21 + 6 x 8 = 69) this is never reached today, it caps any future layout. The
+#: Van Loan step works on (2n)² matrices: 128 states are ~2 MB each, 2415 states ~190 MB.
+MAX_STATES: int = 128
 
 _CORE15 = tuple(f"{p}_{a}" for p in ("dr", "dv", "dpsi") for a in "ned") + tuple(
     f"{p}_{a}" for p in ("ba", "bg") for a in "xyz")
@@ -216,6 +227,45 @@ def _ro(x: Any, dtype: Any = float) -> np.ndarray:
     return a
 
 
+def check_model_size(terms: SensorTerms, layout: str) -> int:
+    """Refuse a model with too many Gauss-Markov terms or error states, before any matrix.
+
+    Parameters
+    ----------
+    terms : SensorTerms
+        Filter terms (accel, gyro) of every axis (:func:`imunoise.noise.discrete.sensor_terms`).
+    layout : {"ins15", "ins21"}
+        Core layout.
+
+    Returns
+    -------
+    int
+        The number of error states the model gives.
+
+    Raises
+    ------
+    InputError
+        More than :data:`MAX_GM_TERMS_PER_AXIS` GM terms on an axis, or more than
+        :data:`MAX_STATES` states in all; the message names the sensor, the count and the
+        limit.
+    """
+    if layout not in LAYOUTS:
+        raise InputError(f"layout: expected one of {sorted(LAYOUTS)}, got {layout!r}")
+    n = LAYOUTS[layout]
+    for ts in terms:
+        for ax, t in enumerate(ts):
+            gms = t.gauss_markov
+            if len(gms) > MAX_GM_TERMS_PER_AXIS:
+                raise InputError(f"{t.kind}.gauss_markov: {len(gms)} Gauss-Markov terms on "
+                                 f"axis {'xyz'[ax]}, at most {MAX_GM_TERMS_PER_AXIS} per axis")
+            first = int(t.random_walk == 0.0 and t.turn_on_bias is None and bool(gms))
+            n += len(gms) - first
+    if n > MAX_STATES:
+        raise InputError(f"model: {n} error states ({layout} with its Gauss-Markov terms), at "
+                         f"most {MAX_STATES}")
+    return n
+
+
 @lru_cache(maxsize=64)
 def _structure(model: NoiseModel, layout: str, sample_rate: float | None,
                ramp: str) -> _Structure:
@@ -223,6 +273,7 @@ def _structure(model: NoiseModel, layout: str, sample_rate: float | None,
     if layout not in LAYOUTS:
         raise InputError(f"layout: expected one of {sorted(LAYOUTS)}, got {layout!r}")
     terms = sensor_terms(model, sample_rate, ramp)
+    check_model_size(terms, layout)  # before any matrix: n² memory
     n_core = LAYOUTS[layout]
     states = [*_CORE15, *(_SF if n_core == 21 else ())]
     qc = [t.white**2 for ts in terms for t in ts]

@@ -2,9 +2,11 @@
 
 :func:`load` and :func:`from_array` return a checked :class:`Recording` in SI units. The
 readers live in :mod:`.text` (delimited text, gzip) and :mod:`.arrays` (``.npy``/``.npz``),
-the checks in :mod:`.checks`, the channel units in :mod:`.units` (over the datasheet unit
-table of :mod:`imunoise.specs.units`), and the parsers of option text (``NAME=VALUE,..``,
-column lists) shared by the CLI and the web service in :mod:`.options`.
+the strict ``.npy`` header parser in :mod:`.npyformat`, the read budgets
+(:class:`ReadLimits`, ``load(..., limits=...)``) in :mod:`.limits`, the checks in
+:mod:`.checks`, the channel units in :mod:`.units` (over the datasheet unit table of
+:mod:`imunoise.specs.units`), and the parsers of option text (``NAME=VALUE,..``, column lists)
+shared by the CLI and the web service in :mod:`.options`.
 """
 
 from imunoise.recording.loader import *  # noqa: F403

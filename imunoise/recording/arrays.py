@@ -1,25 +1,36 @@
 """Private helpers of :mod:`imunoise.recording`: the ``.npy`` / ``.npz`` source readers.
 
-:func:`numpy_reader` turns the bytes of a NumPy file (read with ``allow_pickle=False``) into an
-:class:`ArrayReader`, a :class:`~imunoise.recording.text.Reader` over in-memory columns. The
-accepted
-layouts are described in :mod:`imunoise.recording`; :func:`imunoise.recording.text.open_source`
-picks
-this reader by magic bytes.
+:func:`open_arrays` reads a NumPy file (plain or gzip-compressed) into an :class:`ArrayReader`,
+a :class:`~imunoise.recording.text.Reader` over in-memory columns. The accepted layouts are
+described in :mod:`imunoise.recording`; :func:`imunoise.recording.text.open_source` picks this
+reader by magic bytes.
+
+Every ``.npy`` (a file or an ``.npz`` member) is read by the strict header parser of
+:mod:`imunoise.recording.npyformat`, never by NumPy's pickle-capable loader, within a
+:class:`~imunoise.recording.limits.ReadLimits`: an ``.npz``'s zip directory is checked
+(members, declared sizes) before anything is decompressed, each member's header before its data
+are read, and the decompressed bytes are counted while reading, because a directory can lie.
 """
 
 from __future__ import annotations
 
+import gzip
 import io
+import os
 import zipfile
+import zlib
 from collections.abc import Callable
+from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
-from imunoise.errors import RecordingError
+from imunoise.errors import LimitExceededError, RecordingError
+from imunoise.recording.limits import BudgetStream, ReadLimits, format_bytes, refuse
+from imunoise.recording.npyformat import read_npy
 from imunoise.recording.text import Reader
 
-__all__ = ["ArrayReader", "numpy_reader"]
+__all__ = ["ArrayReader", "open_arrays"]
 
 
 class ArrayReader(Reader):
@@ -47,22 +58,89 @@ class ArrayReader(Reader):
         return first, values, exact, int
 
 
-def numpy_reader(data: bytes, label: str) -> ArrayReader:
-    """A reader over the columns of a ``.npy`` / ``.npz`` file given as bytes."""
+def open_arrays(path: Path, label: str, gz: bool, npz: bool,
+                limits: ReadLimits) -> ArrayReader:
+    """A reader over the columns of a ``.npy`` / ``.npz`` file (gzip-compressed when ``gz``).
+
+    Raises
+    ------
+    RecordingError
+        Unreadable file, bad header, object dtype, bad layout; :class:`LimitExceededError` when
+        a budget of ``limits`` is passed (checked before the data are read).
+    """
     try:
-        obj = np.load(io.BytesIO(data), allow_pickle=False)
-        if isinstance(obj, np.ndarray):
-            return _npy_columns(obj, label)
-        with obj:
-            arrays = {k: obj[k] for k in obj.files}
-    except ValueError as exc:
-        if "pickle" in str(exc):
-            raise RecordingError(f"{label} contains pickled Python objects (object arrays); "
-                                 "refusing to load them (allow_pickle=False): save plain numeric "
-                                 "arrays instead") from exc
-        raise RecordingError(f"{label}: not a readable .npy/.npz file: {exc}") from exc
-    except (OSError, EOFError, zipfile.BadZipFile) as exc:
-        raise RecordingError(f"{label}: not a readable .npy/.npz file: {exc}") from exc
+        if not npz:
+            with _Source(path, label, gz, limits) as (stream, size):
+                return _npy_columns(read_npy(stream, label, limits, size), label)
+        if gz:  # a zip needs random access: decompress (within max_bytes) into memory first
+            with _Source(path, label, gz, limits) as (stream, _):
+                source: BinaryIO | Path = io.BytesIO(stream.read())
+        else:
+            source = path
+        with zipfile.ZipFile(source) as archive:
+            arrays = _npz_members(archive, label, limits)
+    except (RecordingError, LimitExceededError):
+        raise
+    except (OSError, EOFError, zlib.error, zipfile.BadZipFile, NotImplementedError) as exc:
+        raise RecordingError(f"{label}: not a readable .npy/.npz file: "
+                             f"{type(exc).__name__}: {_plain(exc)}") from None
+    return _table(arrays, label)
+
+
+def _plain(exc: BaseException) -> str:
+    """An exception's message without file paths (the server's layout stays private)."""
+    text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    return text[:200]
+
+
+class _Source:
+    """Context manager: (stream counting decompressed bytes, byte size or None when gz)."""
+
+    def __init__(self, path: Path, label: str, gz: bool, limits: ReadLimits) -> None:
+        raw: BinaryIO = gzip.open(path, "rb") if gz else open(path, "rb")  # type: ignore[assignment]
+        size = None if gz else os.fstat(raw.fileno()).st_size
+        self.stream = BudgetStream(raw, limits.max_bytes, label)
+        self.size = size
+
+    def __enter__(self) -> tuple[BinaryIO, int | None]:
+        return self.stream, self.size  # type: ignore[return-value]
+
+    def __exit__(self, *exc: object) -> None:
+        self.stream.close()
+
+
+def _npz_members(archive: zipfile.ZipFile, label: str,
+                 limits: ReadLimits) -> dict[str, np.ndarray]:
+    """The arrays of an ``.npz`` in file order, keys without ``.npy``, within ``limits``."""
+    infos = archive.infolist()
+    if len(infos) > limits.max_columns + 2:
+        raise refuse(label, f"{len(infos)} archive members, more than {limits.max_columns} "
+                     "columns (+ 'names', 'units')", "max_columns", limits.max_columns)
+    declared = sum(i.file_size for i in infos)
+    if declared > limits.max_bytes:
+        raise refuse(label, f"the archive directory declares {format_bytes(declared)} of "
+                     f"decompressed data, more than {format_bytes(limits.max_bytes)}",
+                     "max_bytes", limits.max_bytes)
+    arrays: dict[str, np.ndarray] = {}
+    used = 0
+    for info in infos:
+        key = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
+        if len(key) > limits.max_field_chars:
+            raise refuse(label, f"an archive member name of {len(key)} characters, more than "
+                         f"{limits.max_field_chars}", "max_field_chars", limits.max_field_chars)
+        where = f"{label} member {key!r}"
+        if not info.filename.endswith(".npy") or info.is_dir():
+            raise RecordingError(f"{where} is not a .npy array; an .npz holds only .npy "
+                                 "members (as written by numpy.savez)")
+        room = limits.max_bytes - used
+        with archive.open(info) as member:
+            stream = BudgetStream(member, room, label)  # type: ignore[arg-type]
+            arrays[key] = read_npy(stream, where, limits, None, room)  # type: ignore[arg-type]
+            used += stream.count
+    return arrays
+
+
+def _table(arrays: dict[str, np.ndarray], label: str) -> ArrayReader:
     layouts = ("one 2-D array (optionally with 'names' and 'units' string arrays, one entry per "
                "column), or several equal-length 1-D arrays used as columns in file order")
     meta = {k: arrays.pop(k) for k in ("names", "units") if k in arrays}

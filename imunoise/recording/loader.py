@@ -41,6 +41,15 @@ accel units any acceleration the datasheet unit table reads (``mrad/s``, ``mGal`
 (``"1"`` when none). Time: the same order, then ``time_unit`` (s when none), which is one of
 s, ms, us, ns; integer ms/us/ns timestamps are kept exact (int64) before scaling.
 
+Read budgets: every reader stays within a :class:`~imunoise.recording.limits.ReadLimits`
+(``limits=``; generous defaults, :data:`~imunoise.recording.limits.DEFAULT_LIMITS`, for the
+command line; a server passes tighter ones): decompressed bytes, rows, columns, line, token,
+header-field, blank-run and header lengths are counted while the file is streamed, and the
+declared size of an array is checked before its data are read. A file over budget raises
+:class:`~imunoise.errors.LimitExceededError` naming the file, the line, the limit and its value.
+``.npy`` headers are read by a strict parser of the format numpy.save writes (no expressions,
+no object dtypes).
+
 Checks (text positions are 1-based file line numbers, arrays give 0-based row indices):
 NaN/inf, too few samples, non-increasing timestamps and gaps (intervals > GAP_FACTOR x the median
 interval; see ``gaps``) raise; a ``rate`` more than 1 % off the timestamps, constant channels and
@@ -67,6 +76,7 @@ import numpy as np
 from imunoise.errors import InputError, InsufficientDataError, RecordingError
 from imunoise.recording import checks as _checks
 from imunoise.recording import text as _textio
+from imunoise.recording.limits import DEFAULT_LIMITS, ReadLimits
 from imunoise.recording.units import (
     ACCEL_UNITS,
     GYRO_UNITS,
@@ -79,9 +89,9 @@ from imunoise.recording.units import (
     unit_family,
 )
 
-__all__ = ["ACCEL_UNITS", "GAP_FACTOR", "GYRO_UNITS", "KINDS", "SI_UNITS", "TIME_UNITS",
-           "Recording", "RecordingWarning", "example_path", "from_array", "infer_kind", "load",
-           "parse_unit"]
+__all__ = ["ACCEL_UNITS", "DEFAULT_LIMITS", "GAP_FACTOR", "GYRO_UNITS", "KINDS", "SI_UNITS",
+           "TIME_UNITS", "ReadLimits", "Recording", "RecordingWarning", "example_path",
+           "from_array", "infer_kind", "load", "parse_unit"]
 
 #: An interval longer than GAP_FACTOR x the median interval is a gap (dropped samples).
 GAP_FACTOR: float = 1.5
@@ -211,7 +221,7 @@ def load(path: str | os.PathLike[str], *, rate: float | None = None,
          columns: Sequence[str | int] | None = None, gyro_unit: str | None = None,
          accel_unit: str | None = None, units: Mapping[str, str] | None = None,
          kinds: Mapping[str, str] | None = None, gaps: str = "refuse",
-         min_samples: int = 16) -> Recording:
+         min_samples: int = 16, limits: ReadLimits | None = None) -> Recording:
     """Load a static IMU recording, convert it to SI and validate it.
 
     Parameters
@@ -243,6 +253,10 @@ def load(path: str | os.PathLike[str], *, rate: float | None = None,
         that would more than double the recording).
     min_samples : int
         Fewer samples raise :class:`InsufficientDataError`.
+    limits : ReadLimits, optional
+        Read budgets (decompressed bytes, rows, columns, line/token/field lengths, blank runs,
+        header size), enforced while the file is streamed; default
+        :data:`~imunoise.recording.limits.DEFAULT_LIMITS` (generous, for the command line).
 
     Returns
     -------
@@ -253,13 +267,16 @@ def load(path: str | os.PathLike[str], *, rate: float | None = None,
     ------
     RecordingError
         Any problem with the file or the options (an option contradicting the header's unit
-        too); the message names file, line/row, column.
+        too); the message names file, line/row, column. :class:`LimitExceededError` (a
+        subclass) when a budget of ``limits`` is passed.
     InsufficientDataError
         Fewer than ``min_samples`` samples.
     """
     label = Path(os.fspath(path)).name
     _check_options(label, rate, gaps, min_samples, gyro_unit, accel_unit, time_unit, kinds)
-    reader = _textio.open_source(Path(os.fspath(path)), label)
+    if limits is not None and not isinstance(limits, ReadLimits):
+        raise RecordingError(f"{label}: limits must be a ReadLimits, got {type(limits).__name__}")
+    reader = _textio.open_source(Path(os.fspath(path)), label, limits or DEFAULT_LIMITS)
     try:
         return _load(reader, label, rate, time_column, time_unit, columns, gyro_unit, accel_unit,
                      units, kinds, gaps, min_samples)

@@ -9,6 +9,16 @@ any other block by :func:`numpy.loadtxt` (a C tokenizer since NumPy 1.23; measur
 than ``np.fromstring`` tricks). Only when a block fails, or its shape or column count is suspicious,
 is it re-parsed line by line in Python, which finds and names the first bad line exactly.
 Line numbers are 1-based and count every physical line of the file, comments and blanks included.
+
+Every read stays within a :class:`~imunoise.recording.limits.ReadLimits` (``limits=``; the
+generous :data:`~imunoise.recording.limits.DEFAULT_LIMITS` when None): the decompressed bytes are
+counted as they are read (:class:`~imunoise.recording.limits.BudgetStream`), the header scan stops
+at ``max_header_bytes``, each block gets a compiled line census
+(:func:`imunoise.recording.fastparse.scan_lines`: line lengths, runs of blank/comment lines, data
+lines) before it is parsed, rows are counted per block, and the line that completes a block is
+read with a bounded ``readline``, so an endless line is refused after ``max_line_bytes``. Header
+fields, units and number sniffing are parsed in linear time (no backtracking regular
+expressions), and a header field is at most ``max_field_chars`` characters.
 """
 
 from __future__ import annotations
@@ -28,9 +38,10 @@ from typing import BinaryIO
 import numpy as np
 
 from imunoise.errors import RecordingError, UnsupportedFormatError
+from imunoise.recording.limits import DEFAULT_LIMITS, BudgetStream, ReadLimits, format_bytes, refuse
 
-__all__ = ["CHUNK_BYTES", "LineMap", "Reader", "TextTable", "open_source", "resolve",
-           "sniff_binary", "split_name_unit"]
+__all__ = ["CHUNK_BYTES", "LineMap", "Reader", "TextTable", "check_fields", "is_number",
+           "open_source", "resolve", "sniff_binary", "split_name_unit"]
 
 #: Size of one parse block, bytes (blocks always end at a newline).
 CHUNK_BYTES: int = 16 << 20
@@ -48,10 +59,15 @@ _MAGIC: tuple[tuple[bytes, str], ...] = (
     (b"PK\x03\x04", "a ZIP archive"),
 )
 _TEXT_CONTROL = frozenset(b"\t\n\r\f\v")
-_NUMBER = re.compile(r"[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|nan|inf|infinity)", re.I)
+# No two parts can match the same digit (a digit run, then an optional "." + run, then an
+# optional exponent): a failing match backtracks O(1) per digit, so the test is linear.
+_NUMBER = re.compile(r"[+-]?(?:(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|nan|inf|infinity)", re.I)
+#: Longest token :func:`is_number` examines, characters (Python's int() digit limit).
+_MAX_NUMBER_CHARS = 4300
 _INTEGER = re.compile(rb"[+-]?\d+")
-_WS_HEADER = re.compile(r"[^\s\[(]+(?:\s*[\[(][^\])]*[\])])?|[\[(][^\])]*[\])]")
-_SKIP_LINE = re.compile(rb"(?m)^[ \t\r\f\v]*(?:#[^\n]*)?$")
+_BLANKS = re.compile(rb"[ \t\r\f\v]*")
+_WORD = re.compile(r"[^\s\[(]+")
+_SPACES = re.compile(r"\s*")
 _EXACT_INT_LIMIT = 2.0**53
 #: Unit suffixes recognised after the last underscore of a name (``wx_dps``, ``time_ns``).
 _SUFFIX_UNITS: dict[str, str] = {
@@ -59,25 +75,43 @@ _SUFFIX_UNITS: dict[str, str] = {
     "radps": "rad/s", "mps2": "m/s^2", "ms2": "m/s^2", "g": "g", "mg": "mg", "ug": "ug",
     "s": "s", "ms": "ms", "us": "us", "ns": "ns",
 }
-_UNIT_IN_BRACKETS = re.compile(r"^(.*?)\s*[\[(]\s*([^\])]*?)\s*[\])]\s*$")
+
+
+def _name_unit(field: str) -> tuple[str, str | None]:
+    """``"gx [deg/s]"`` -> ``("gx", "deg/s")``: the unit is the text between the first ``[`` or
+    ``(`` after the last inner ``]``/``)`` and a closing ``]``/``)`` that ends the field; a
+    field without one (or with nothing before it) is all name. Linear time (str methods)."""
+    text = field.rstrip()
+    if not text.endswith(("]", ")")):
+        return field.strip(), None
+    inner = text[:-1]
+    after = max(inner.rfind("]"), inner.rfind(")")) + 1
+    opens = [i for i in (inner.find("[", after), inner.find("(", after)) if i >= 0]
+    if not opens:
+        return field.strip(), None
+    name = inner[:min(opens)].strip()
+    if not name:
+        return field.strip(), None
+    return name, inner[min(opens) + 1:].strip() or None
 
 
 def split_name_unit(fields: Sequence[str]) -> tuple[list[str], list[str | None]]:
-    """Bare names and header units of header fields or array keys."""
+    """Bare names and header units of header fields or array keys (linear time)."""
     names: list[str] = []
     units: list[str | None] = []
     for f in fields:
-        m = _UNIT_IN_BRACKETS.match(f)
-        if m and m.group(1).strip():
-            names.append(m.group(1).strip())
-            units.append(m.group(2).strip() or None)
-        else:
-            names.append(f.strip())
-            units.append(None)
+        name, unit = _name_unit(f)
+        names.append(name)
+        units.append(unit)
+    bases: dict[str, int] = {}
+    for nm in names:
+        b = nm.rpartition("_")[0]
+        bases[b] = bases.get(b, 0) + 1
+    present = set(names)
     for i, (nm, un) in enumerate(zip(names, units, strict=True)):
         base, sep, suffix = nm.rpartition("_")
         if un is None and sep and base and suffix.lower() in _SUFFIX_UNITS:
-            if base not in names and sum(1 for x in names if x.rpartition("_")[0] == base) == 1:
+            if base not in present and bases.get(base, 0) == 1:
                 names[i], units[i] = base, _SUFFIX_UNITS[suffix.lower()]
     seen: set[str] = set()
     for j, nm in enumerate(names):  # duplicates get their column index appended
@@ -103,8 +137,66 @@ def resolve(ref: str | int, names: list[str], fields: list[str], label: str, wha
 
 
 def is_number(token: str) -> bool:
-    """Whether ``token`` (already stripped) is a decimal float literal, nan or inf."""
-    return _NUMBER.fullmatch(token) is not None
+    """Whether ``token`` (already stripped) is a decimal float literal, nan or inf (linear
+    time; a token longer than 4300 characters is not a number here)."""
+    return len(token) <= _MAX_NUMBER_CHARS and _NUMBER.fullmatch(token) is not None
+
+
+def check_fields(fields: Sequence[str], label: str, limits: ReadLimits,
+                 line: int | None = None) -> None:
+    """Refuse more than ``max_columns`` fields or a field longer than ``max_field_chars``."""
+    where = f"{label} line {line}" if line is not None else label
+    if len(fields) > limits.max_columns:
+        raise refuse(label, f"{len(fields)} columns, more than {limits.max_columns}",
+                     "max_columns", limits.max_columns, line)
+    for j, f in enumerate(fields):
+        if len(f) > limits.max_field_chars:
+            raise refuse(where, f"the header of column {j} (0-based), {f[:16] + '...'!r}, has "
+                         f"{len(f)} characters, more than {limits.max_field_chars}",
+                         "max_field_chars", limits.max_field_chars)
+
+
+def _header_words(text: str) -> list[str]:
+    r"""Whitespace-separated header fields, a bracketed unit joined to its name
+    (``"t [s] gx (deg/s)"`` -> ``["t [s]", "gx (deg/s)"]``), in linear time.
+
+    The same fields as ``re.findall(r"[^\s\[(]+(?:\s*[\[(][^\])]*[\])])?|[\[(][^\])]*[\])]")``
+    (the former pattern, quadratic on ``"gx" + " (" * n``): the next closing bracket is looked
+    up once per position passed, never re-scanned.
+    """
+    out: list[str] = []
+    n = len(text)
+    pos = 0
+    closer = -1  # index of the next ']' or ')' at or after pos (n: none), computed lazily
+
+    def next_closer(i: int) -> int:
+        nonlocal closer
+        if closer < i:
+            a, b = text.find("]", i), text.find(")", i)
+            closer = min(x for x in (a, b, n) if x >= 0)
+        return closer
+
+    while pos < n:
+        m = _WORD.match(text, pos)
+        if m is not None:  # a word, optionally followed by a bracketed unit
+            end = m.end()
+            after = _SPACES.match(text, end).end()  # type: ignore[union-attr]
+            if after < n and text[after] in "[(":
+                c = next_closer(after + 1)
+                if c < n:
+                    end = c + 1
+            out.append(text[pos:end])
+            pos = end
+        elif text[pos] in "[(":  # a bare bracketed group
+            c = next_closer(pos + 1)
+            if c < n:
+                out.append(text[pos:c + 1])
+                pos = c + 1
+            else:
+                pos += 1
+        else:  # whitespace
+            pos = _SPACES.match(text, pos).end() or pos + 1  # type: ignore[union-attr]
+    return out
 
 
 def sniff_binary(head: bytes, label: str) -> None:
@@ -125,6 +217,19 @@ def sniff_binary(head: bytes, label: str) -> None:
             f"expected CSV/TSV/whitespace text, .npy or .npz")
 
 
+def _long_line(chunk: bytes, limit: int) -> int | None:
+    """Byte offset of the first line of ``chunk`` longer than ``limit`` bytes (newline
+    excluded), or None; about 2 x len(chunk) / limit ``rfind`` calls."""
+    n = len(chunk)
+    pos = 0
+    while n - pos > limit:
+        nl = chunk.rfind(b"\n", pos, pos + limit + 1)
+        if nl < 0:
+            return pos
+        pos = nl + 1
+    return None
+
+
 def _decode(raw: bytes) -> str:
     try:
         return raw.decode("utf-8")
@@ -139,7 +244,7 @@ def _content(line: bytes) -> bytes:
 
 def _split(text: str, delimiter: str | None, header: bool = False) -> list[str]:
     if delimiter is None:
-        parts = _WS_HEADER.findall(text) if header else text.split()
+        parts = _header_words(text) if header else text.split()
     else:
         parts = text.split(delimiter)
     return [p.strip().strip('"').strip() for p in parts]
@@ -201,10 +306,14 @@ class TextTable:
         Positioned at the start of the (decompressed) text; the table closes it.
     label : str
         File name used in messages.
+    limits : ReadLimits, optional
+        Read budgets (default :data:`~imunoise.recording.limits.DEFAULT_LIMITS`).
     """
 
-    def __init__(self, stream: BinaryIO, label: str) -> None:
-        self._stream = stream
+    def __init__(self, stream: BinaryIO, label: str, limits: ReadLimits | None = None) -> None:
+        self.limits = lim = limits or DEFAULT_LIMITS
+        self._stream: BinaryIO = BudgetStream(stream, lim.max_bytes, label)  # type: ignore[assignment]
+        stream = self._stream
         self.label = label
         # The header scan reads small pieces (HEAD_BYTES, doubling): the data region is then
         # read in blocks of block_bytes, so a streaming reader never holds CHUNK_BYTES at once.
@@ -212,6 +321,9 @@ class TextTable:
         head = stream.read(step)
         eof = not head
         while not head.strip() and not eof:  # leading blank lines: read on
+            if len(head) > lim.max_header_bytes:
+                raise refuse(label, f"no data in the first {format_bytes(len(head))} (blank "
+                             "lines only)", "max_header_bytes", lim.max_header_bytes)
             step = min(2 * step, CHUNK_BYTES)
             more = stream.read(step)
             eof = not more
@@ -225,7 +337,16 @@ class TextTable:
         content: list[int] = []  # indices of lines that hold something besides comments
         pos = 0
         while len(content) < 21:  # scan just far enough for the header and a few data lines
+            if pos > lim.max_header_bytes:
+                if len(content) >= 2:
+                    break  # enough to go on: the header and a data line
+                raise refuse(label, f"no data line in the first {format_bytes(pos)} (comments,"
+                             " blanks or a header only)", "max_header_bytes",
+                             lim.max_header_bytes, len(starts) + 1)
             end = head.find(b"\n", pos)
+            if end < 0 and len(head) - pos > lim.max_line_bytes:
+                raise refuse(label, f"a line longer than {format_bytes(lim.max_line_bytes)}",
+                             "max_line_bytes", lim.max_line_bytes, len(starts) + 1)
             if end < 0 and not eof:
                 step = min(2 * step, CHUNK_BYTES)
                 more = stream.read(step)
@@ -236,7 +357,8 @@ class TextTable:
                 break
             stop = len(head) if end < 0 else end
             starts.append(pos)
-            if _content(head[pos:stop]):
+            first = _BLANKS.match(head, pos, stop).end()  # type: ignore[union-attr]
+            if first < stop and head[first] != 0x23:  # something besides blanks or a comment
                 content.append(len(starts) - 1)
             pos = stop + 1
         starts.append(pos)
@@ -257,12 +379,17 @@ class TextTable:
                                                  len(_split(sample[0], self.delimiter)))
         if self.fields is not None:
             self.fields = [f if f else f"c{j}" for j, f in enumerate(self.fields)]
+            check_fields(self.fields, label, lim, self.header_line or first_i)
         if not [i for i in content if i >= data_i]:
             raise RecordingError(f"{label} has a header but no data rows")
         if self.fields is not None:
             self.n_columns = len(self.fields)
         else:
             self.n_columns = len(_split(sample[0], self.delimiter))
+            check_fields([], label, lim)
+            if self.n_columns > lim.max_columns:
+                raise refuse(label, f"{self.n_columns} columns, more than {lim.max_columns}",
+                             "max_columns", lim.max_columns, first_i + 1)
         self._first_line = data_i + 1
         #: Text per parse block (:meth:`iter_blocks`); streaming readers set it smaller.
         self.block_bytes = CHUNK_BYTES
@@ -298,10 +425,14 @@ class TextTable:
         """Close the underlying stream."""
         self._stream.close()
 
-    def _chunks(self) -> Iterator[bytes]:
-        """Newline-terminated blocks of about CHUNK_BYTES (the last one may lack the newline)."""
+    def _chunks(self) -> Iterator[tuple[bytes, int]]:
+        """Newline-terminated blocks of about CHUNK_BYTES (the last one may lack the newline)
+        and the number of lines before each. The line completing a block is read with a bounded
+        ``readline``: a line longer than ``max_line_bytes`` is refused, not read."""
         block = self._rest
         self._rest = b""
+        limit = self.limits.max_line_bytes
+        before = self._first_line - 1
         try:
             while True:
                 if not block:
@@ -309,12 +440,21 @@ class TextTable:
                     if not block:
                         return
                 if not block.endswith(b"\n"):
-                    block += self._stream.readline()
+                    partial = len(block) - (block.rfind(b"\n") + 1)
+                    tail = self._stream.readline(max(limit - partial + 1, 1))
+                    block += tail
+                    if not block.endswith(b"\n") and partial + len(tail) > limit:
+                        raise refuse(self.label, "a line longer than "
+                                     f"{format_bytes(limit)}", "max_line_bytes", limit,
+                                     before + block.count(b"\n") + 1)
+                n_newlines = block.count(b"\n")
                 if len(block) > 4096 or block.strip():
-                    yield block
+                    yield block, before
+                before += n_newlines
                 block = b""
         except (OSError, EOFError, zlib.error) as exc:
-            raise RecordingError(f"{self.label}: cannot read the data: {exc}") from exc
+            raise RecordingError(f"{self.label}: cannot read the data: "
+                                 f"{type(exc).__name__}: {exc}") from exc
 
     def read(self, usecols: Sequence[int], exact_col: int | None, colname: Callable[[int], str],
              split_first: bool) -> tuple[np.ndarray | None, np.ndarray, np.ndarray | None,
@@ -359,11 +499,46 @@ class TextTable:
         use_sub = self.delimiter is not None and not everything
         kw: dict[str, object] = {"delimiter": self.delimiter, "comments": "#", "ndmin": 2,
                                  "quotechar": '"' if self.delimiter else None}
-        line = self._first_line
-        for chunk in self._chunks():
-            n_newlines = chunk.count(b"\n")
-            n_lines = n_newlines + (0 if chunk.endswith(b"\n") else 1)
-            block = self._fast(chunk, cols if use_sub else None, kw)
+        from imunoise.recording.fastparse import (
+            SCAN_BLANK_RUN,
+            SCAN_LONG_LINE,
+            SCAN_OK,
+            parse_block,
+            scan_lines,
+        )
+
+        lim = self.limits
+        carry = 0  # bytes of the blank/comment run that ended the previous block
+        n_rows = 0
+        for chunk, before in self._chunks():
+            line = before + 1
+            plain = parse_block(chunk, self.n_columns, self.delimiter)
+            if plain is not None:  # every line a data line: only the line lengths to check
+                at = _long_line(chunk, lim.max_line_bytes)
+                status = SCAN_LONG_LINE if at is not None else SCAN_OK
+                at = chunk.count(b"\n", 0, at) if at is not None else 0
+                n_lines = n_data = plain.shape[0]
+                run = 0
+            else:
+                status, at, n_lines, n_data, run, _ = scan_lines(
+                    chunk, lim.max_line_bytes, lim.max_blank_bytes, carry)
+            if status == SCAN_LONG_LINE:
+                raise refuse(self.label, f"a line longer than {format_bytes(lim.max_line_bytes)}",
+                             "max_line_bytes", lim.max_line_bytes, line + at)
+            if status == SCAN_BLANK_RUN:
+                raise refuse(self.label, f"more than {format_bytes(lim.max_blank_bytes)} of "
+                             "consecutive blank or comment lines", "max_blank_bytes",
+                             lim.max_blank_bytes, line + at)
+            carry = run
+            if n_rows + n_data > lim.max_rows:
+                idx = scan_lines(chunk, lim.max_line_bytes, lim.max_blank_bytes, 0, True)[5]
+                assert idx is not None
+                raise refuse(self.label, f"more than {lim.max_rows} data rows",
+                             "max_rows", lim.max_rows, line + int(idx[lim.max_rows - n_rows]))
+            n_rows += n_data
+            if n_data == 0:  # only blanks and comments: nothing to parse
+                continue
+            block = self._fast(chunk, cols if use_sub else None, kw, plain)
             if block is not None and not use_sub and not everything:
                 block = _Block(block.values[:, cols], None)
             if block is not None and use_sub and self.delimiter is not None:
@@ -372,7 +547,7 @@ class TextTable:
                     block = None  # extra or missing columns somewhere, or commas in comments
             rows: int | np.ndarray = line
             if block is not None and block.values.shape[0] != n_lines:
-                data_lines = self._data_lines(chunk, n_lines)
+                data_lines = self._data_lines(chunk)
                 if data_lines.size != block.values.shape[0]:
                     block = None
                 rows = data_lines + line
@@ -382,7 +557,6 @@ class TextTable:
                 if np.max(np.abs(block.values[:, exact_col])) >= _EXACT_INT_LIMIT:
                     block.exact = self._exact(chunk, cols[exact_col], kw)
             yield block, rows
-            line += n_newlines
         self.close()
 
     @staticmethod
@@ -402,11 +576,10 @@ class TextTable:
                 parts.append(t.astype(np.int64))
         return np.concatenate(parts)
 
-    def _fast(self, chunk: bytes, usecols: list[int] | None,
-              kw: dict[str, object]) -> _Block | None:
-        from imunoise.recording.fastparse import parse_block
-
-        plain = parse_block(chunk, self.n_columns, self.delimiter)
+    def _fast(self, chunk: bytes, usecols: list[int] | None, kw: dict[str, object],
+              plain: np.ndarray | None = None) -> _Block | None:
+        """The block by the compiled parser (``plain``: its result, when already run), else by
+        :func:`numpy.loadtxt`; None when neither reads it whole."""
         if plain is not None:  # a plain numeric block: the compiled parser (same values)
             return _Block(plain if usecols is None else plain[:, usecols], None)
         with warnings.catch_warnings():
@@ -430,13 +603,13 @@ class TextTable:
             return None
         return np.asarray(out, dtype=np.int64).reshape(-1)
 
-    @staticmethod
-    def _data_lines(chunk: bytes, n_lines: int) -> np.ndarray:
-        """0-based indices (within ``chunk``) of the lines that hold data."""
-        newlines = np.flatnonzero(np.frombuffer(chunk, dtype=np.uint8) == ord("\n"))
-        starts = np.fromiter((m.start() for m in _SKIP_LINE.finditer(chunk)), dtype=np.int64)
-        skip = np.searchsorted(newlines, starts)
-        return np.setdiff1d(np.arange(n_lines), skip[skip < n_lines])
+    def _data_lines(self, chunk: bytes) -> np.ndarray:
+        """0-based indices (within ``chunk``) of the lines that hold data (compiled, linear)."""
+        from imunoise.recording.fastparse import scan_lines
+
+        idx = scan_lines(chunk, len(chunk) + 1, len(chunk) + 1, 0, True)[5]
+        assert idx is not None
+        return idx
 
     def _slow(self, chunk: bytes, first_line: int, cols: list[int], exact_col: int | None,
               colname: Callable[[int], str]) -> tuple[_Block, np.ndarray]:
@@ -459,6 +632,10 @@ class TextTable:
             row: list[float] = []
             for j in cols:
                 tok = fields[j].strip().strip(b'"').strip()
+                if len(tok) > self.limits.max_token_bytes:
+                    raise refuse(f"{where}, column {colname(j)!r}", f"a field of {len(tok)} "
+                                 f"bytes, more than {self.limits.max_token_bytes}",
+                                 "max_token_bytes", self.limits.max_token_bytes)
                 token = _decode(tok)
                 if not is_number(token):
                     hint = (" (decimal commas are not supported)"
@@ -485,11 +662,11 @@ class TextTable:
         return _Block(values, exact), np.array(lines, dtype=np.int64)
 
 
-def open_text(path: Path, label: str, gz: bool) -> TextTable:
+def open_text(path: Path, label: str, gz: bool, limits: ReadLimits | None = None) -> TextTable:
     """Open a (possibly gzip-compressed) text recording and analyse its header."""
     stream: BinaryIO = gzip.open(path, "rb") if gz else open(path, "rb")  # type: ignore[assignment]
     try:
-        return TextTable(stream, label)
+        return TextTable(stream, label, limits)
     except (OSError, EOFError, zlib.error) as exc:
         stream.close()
         raise RecordingError(f"{label}: cannot read the compressed data: {exc}") from exc
@@ -518,8 +695,8 @@ class Reader:
 class TextReader(Reader):
     word = "line"
 
-    def __init__(self, path: Path, label: str, gz: bool) -> None:
-        self._table = open_text(path, label, gz)
+    def __init__(self, path: Path, label: str, gz: bool, limits: ReadLimits | None = None) -> None:
+        self._table = open_text(path, label, gz, limits)
         self.has_header = self._table.fields is not None
         self.fields = self._table.fields or [f"c{j}" for j in range(self._table.n_columns)]
 
@@ -533,11 +710,14 @@ class TextReader(Reader):
         self._table.close()
 
 
-def open_source(path: Path, label: str) -> Reader:
-    """Open a recording file of any accepted format (chosen by magic bytes, then suffix)."""
+def open_source(path: Path, label: str, limits: ReadLimits | None = None) -> Reader:
+    """Open a recording file of any accepted format (chosen by magic bytes, then suffix),
+    within ``limits`` (default :data:`~imunoise.recording.limits.DEFAULT_LIMITS`)."""
     from imunoise.recording import (
         arrays as _arrayio,  # imported here: its ArrayReader subclasses Reader above
     )
+
+    limits = limits or DEFAULT_LIMITS
 
     try:
         with open(path, "rb") as fh:
@@ -554,10 +734,9 @@ def open_source(path: Path, label: str) -> Reader:
         except (OSError, EOFError) as exc:
             raise RecordingError(f"{label}: corrupt gzip file: {exc}") from exc
     if magic.startswith((b"\x93NUMPY", b"PK\x03\x04")):
-        if gz:
-            with gzip.open(path, "rb") as fh:
-                return _arrayio.numpy_reader(fh.read(), label)
-        return _arrayio.numpy_reader(path.read_bytes(), label)
+        reader = _arrayio.open_arrays(path, label, gz, magic.startswith(b"PK"), limits)
+        check_fields(reader.fields, label, limits)
+        return reader
     if path.suffix.lower() in (".npy", ".npz"):
         raise UnsupportedFormatError(f"{label} is not a NumPy .npy/.npz file (bad magic bytes)")
-    return TextReader(path, label, gz)
+    return TextReader(path, label, gz, limits)

@@ -11,6 +11,7 @@ analyses out with ``--dask`` instead.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
@@ -22,7 +23,7 @@ from starlette.concurrency import run_in_threadpool
 
 from imunoise import __version__
 from imunoise.errors import ImunoiseError, UnsupportedFormatError
-from imunoise.service.deps import BodyLimit
+from imunoise.service.deps import BodyLimit, RequireToken
 from imunoise.service.jobs import make_executor
 from imunoise.service.routes import datasheets, jobs, pages, process_noise, recordings
 from imunoise.service.schemas import Health
@@ -30,6 +31,11 @@ from imunoise.service.settings import Settings
 from imunoise.service.store import Store
 
 __all__ = ["create_app"]
+
+_log = logging.getLogger("imunoise.service")
+
+#: Paths with the upload budget (``max_upload_mb``); every other body has ``max_json_kb``.
+UPLOAD_PATHS: tuple[str, ...] = ("/recordings",)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -58,7 +64,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                   description="IMU noise characterization: upload static recordings, get the "
                               "Allan family with intervals, noise terms, reports and Q.")
     app.state.settings = settings
-    app.add_middleware(BodyLimit, limit=settings.max_upload_bytes)
+    # added last = runs first: CORS, then the token (before any body byte), then the budgets
+    upload = (settings.max_upload_bytes, "IMUNOISE_MAX_UPLOAD_MB")
+    app.add_middleware(BodyLimit, limit=settings.max_json_bytes, setting="IMUNOISE_MAX_JSON_KB",
+                       per_path={p: upload for p in UPLOAD_PATHS})
+    app.add_middleware(RequireToken, token=settings.api_token)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins),
                            allow_methods=["GET", "POST", "DELETE"],
@@ -79,6 +89,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         msg = "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in errors)
         return JSONResponse({"detail": msg or "invalid request", "errors": errors},
                             status_code=422)
+
+    @app.exception_handler(Exception)
+    async def internal(request: Request, exc: Exception) -> JSONResponse:
+        # last resort: the traceback goes to the server log, the client learns nothing of it
+        _log.error("internal error on %s %s", request.method, request.url.path, exc_info=exc)
+        return JSONResponse({"detail": "internal error (logged)"}, status_code=500)
 
     @app.get("/health", response_model=Health, tags=["health"])
     async def health(request: Request) -> Health:

@@ -24,7 +24,14 @@ import time
 from typing import Any, Protocol
 
 from imunoise.service.store import Store, new_id
-from imunoise.service.worker import DASK_TOPIC, local_job, remote_job, write_results
+from imunoise.service.worker import (
+    DASK_TOPIC,
+    EXIT_NO_SPACE,
+    ResultWriteError,
+    local_job,
+    remote_job,
+    write_results,
+)
 
 __all__ = ["DaskExecutor", "Executor", "LocalExecutor", "QueueFullError", "make_executor"]
 
@@ -46,10 +53,67 @@ class Executor(Protocol):
         """Stop accepting jobs and release resources; unfinished jobs stay queued/running in
         the database and are re-run on the next start."""
 
+    def pending_failure(self, job_id: str) -> str | None:
+        """The error of a job that has failed but that the database could not record yet
+        (full disk), or None."""
+
+
+class _Failures:
+    """Job failures the database could not record yet (a full disk): kept here, retried.
+
+    A job is never left "running" because its failure could not be written: the executor
+    retries every ``every_s`` seconds, and ``GET /jobs/{id}`` shows the pending failure
+    meanwhile (:meth:`get`).
+    """
+
+    def __init__(self, store: Store, every_s: float = 1.0) -> None:
+        self.store = store
+        self.every_s = every_s
+        self._lock = threading.Lock()
+        self._pending: dict[str, str] = {}
+        self._last = 0.0
+
+    def fail(self, job_id: str, error: str) -> None:
+        """Mark ``job_id`` failed with ``error`` now, or keep it to retry."""
+        try:
+            self.store.fail_if_unfinished(job_id, error)
+        except Exception:  # DiskFullError, a locked database, ...: retried
+            log.exception("could not record the failure of job %s; will retry", job_id)
+            with self._lock:
+                self._pending[job_id] = error
+            return
+        with self._lock:
+            self._pending.pop(job_id, None)
+
+    def retry(self) -> None:
+        """Try again to record the pending failures (at most every ``every_s`` s)."""
+        now = time.monotonic()
+        with self._lock:
+            if not self._pending or now - self._last < self.every_s:
+                return
+            self._last = now
+            pending = list(self._pending.items())
+        for job_id, error in pending:
+            try:
+                self.store.fail_if_unfinished(job_id, error)
+            except Exception:
+                continue
+            with self._lock:
+                self._pending.pop(job_id, None)
+            log.info("recorded the failure of job %s", job_id)
+
+    def get(self, job_id: str) -> str | None:
+        """The pending error of ``job_id``, or None."""
+        with self._lock:
+            return self._pending.get(job_id)
+
 
 def _describe_exit(code: int | None) -> str:
     if code is None:
         return "worker process vanished"
+    if code == EXIT_NO_SPACE:
+        return ("no space left on the device: the worker could not record this job's outcome "
+                "(free space on the server and re-upload the recording)")
     if code < 0:
         try:
             name = signal.Signals(-code).name
@@ -84,6 +148,7 @@ class LocalExecutor:
                 self._ctx = mp.get_context("spawn")
         self._running: dict[str, tuple[Any, float]] = {}  # job id → (process, start time)
         self._timed_out: set[str] = set()
+        self._failures = _Failures(store)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._supervise, name="imunoise-jobs",
                                         daemon=True)
@@ -110,15 +175,20 @@ class LocalExecutor:
             proc.join()
             if job_id in self._timed_out:
                 self._timed_out.discard(job_id)
-                self.store.fail_if_unfinished(
-                    job_id, f"the job ran longer than the time limit of {self.job_timeout:g} s "
-                            "(IMUNOISE_JOB_TIMEOUT) and its worker process was killed")
+                msg = (f"the job ran longer than the time limit of {self.job_timeout:g} s "
+                       "(IMUNOISE_JOB_TIMEOUT) and its worker process was killed")
             elif proc.exitcode != 0:
-                self.store.fail_if_unfinished(job_id, _describe_exit(proc.exitcode))
+                msg = _describe_exit(proc.exitcode)
             else:  # exited cleanly: the job recorded its own outcome (or it is a bug)
-                self.store.fail_if_unfinished(job_id, "worker exited without a result")
+                msg = "worker exited without a result"
+            self._failures.fail(job_id, msg)  # retried later if the disk is full
             with self._lock:
                 del self._running[job_id]
+        self._failures.retry()
+
+    def pending_failure(self, job_id: str) -> str | None:
+        """The error of a failed job not recorded yet (full disk), or None."""
+        return self._failures.get(job_id)
 
     def _start(self, job_id: str, rec_id: str) -> None:
         proc = self._ctx.Process(target=local_job,
@@ -128,7 +198,7 @@ class LocalExecutor:
             proc.start()
         except Exception as exc:  # e.g. out of processes or memory: fail this job, go on
             log.exception("could not start a worker process for job %s", job_id)
-            self.store.fail_if_unfinished(job_id, f"could not start a worker process: {exc}")
+            self._failures.fail(job_id, f"could not start a worker process: {exc}")
             return
         with self._lock:
             self._running[job_id] = (proc, time.monotonic())
@@ -193,6 +263,7 @@ class DaskExecutor:
         self._pending: dict[str, Any] = {}  # job id → its future (None until sent)
         self._work: queue.Queue[tuple[str, Any, Any] | None] = queue.Queue()
         self._closing = False
+        self._failures = _Failures(store)
         self.client.subscribe_topic(DASK_TOPIC, self._on_event)
         self._thread = threading.Thread(target=self._run, name="imunoise-dask", daemon=True)
         self._thread.start()
@@ -212,7 +283,11 @@ class DaskExecutor:
 
     def _run(self) -> None:
         while True:
-            item = self._work.get()
+            try:
+                item = self._work.get(timeout=1.0)
+            except queue.Empty:
+                self._failures.retry()
+                continue
             if item is None:
                 return
             kind, job_id, arg = item
@@ -229,10 +304,14 @@ class DaskExecutor:
             except Exception as exc:
                 log.exception("dask executor: %s of job %s", kind, job_id)
                 if kind != "event":
-                    self.store.fail_if_unfinished(job_id, f"internal error: "
-                                                          f"{type(exc).__name__}: {exc}")
+                    self._failures.fail(job_id, f"internal error: {type(exc).__name__}: {exc}")
                     with self._lock:
                         self._pending.pop(job_id, None)
+            self._failures.retry()
+
+    def pending_failure(self, job_id: str) -> str | None:
+        """The error of a failed job not recorded yet (full disk), or None."""
+        return self._failures.get(job_id)
 
     def _send(self, job_id: str, rec_id: str) -> None:
         data = self.store.data_path(rec_id).read_bytes()
@@ -243,8 +322,8 @@ class DaskExecutor:
         except Exception as exc:
             with self._lock:
                 self._pending.pop(job_id, None)
-            self.store.fail_if_unfinished(job_id, f"could not send the job to the dask "
-                                                  f"scheduler: {type(exc).__name__}: {exc}")
+            self._failures.fail(job_id, f"could not send the job to the dask scheduler: "
+                                        f"{type(exc).__name__}: {exc}")
             return
         with self._lock:
             self._pending[job_id] = (fut, blob)
@@ -258,14 +337,18 @@ class DaskExecutor:
             out = fut.result()
             if out.get("status") == "succeeded":
                 self.store.start_job(job_id)  # in case the "started" event was lost
-                write_results(self.store, rec_id, out["files"])
-                self.store.finish_job(job_id, "succeeded")
+                try:
+                    write_results(self.store, rec_id, out["files"])  # all or nothing
+                except ResultWriteError as err:
+                    self._failures.fail(job_id, str(err))
+                else:
+                    self.store.finish_job(job_id, "succeeded")
             else:
                 self.store.finish_job(job_id, "failed", str(out.get("error")))
         elif fut.status == "cancelled":
             if not self._closing:  # on shutdown the job stays unfinished: re-run on start
-                self.store.fail_if_unfinished(job_id, "the dask task was cancelled (the "
-                                                      "connection to the scheduler was lost?)")
+                self._failures.fail(job_id, "the dask task was cancelled (the connection to "
+                                            "the scheduler was lost?)")
         else:
             exc = fut.exception()
             name = type(exc).__name__
@@ -273,7 +356,7 @@ class DaskExecutor:
                 msg = f"the dask worker running this job died ({name}: {exc})"
             else:
                 msg = f"dask task failed: {name}: {exc}"
-            self.store.fail_if_unfinished(job_id, msg)
+            self._failures.fail(job_id, msg)
         if entry:
             for f in entry:
                 f.release()

@@ -4,9 +4,54 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-__all__ = ["Created", "Health", "Job", "ProcessNoiseRequest", "RecordingInfo"]
+__all__ = ["MAX_SPEC_DEPTH", "MAX_SPEC_ITEMS", "MAX_SPEC_STRING", "Created", "Health", "Job",
+           "ProcessNoiseRequest", "RecordingInfo", "check_spec_size"]
+
+#: Longest string (a value such as "0.15 °/√h", a name or a key) in a request spec, characters.
+MAX_SPEC_STRING: int = 200
+#: Deepest nesting of a spec ({"gyro": {"gauss_markov": [{"sigma": ...}]}} is 4).
+MAX_SPEC_DEPTH: int = 6
+#: Most values (keys, list items, scalars) in a spec; the GM-term limit of the library is far
+#: below (8 terms x 2 figures x 2 sensors), so this only stops floods before they are parsed.
+MAX_SPEC_ITEMS: int = 20_000
+
+
+def check_spec_size(spec: Any) -> None:
+    """Refuse a spec with an overlong string, too deep a nesting or too many values.
+
+    Parameters
+    ----------
+    spec : Any
+        The spec as parsed from JSON (mappings, lists, strings, numbers).
+
+    Raises
+    ------
+    ValueError
+        Naming the offending place (``spec.gyro.arw``), the size and the limit.
+    """
+    count = 0
+    stack: list[tuple[Any, str, int]] = [(spec, "spec", 0)]
+    while stack:
+        node, where, depth = stack.pop()
+        count += 1
+        if count > MAX_SPEC_ITEMS:
+            raise ValueError(f"spec: more than {MAX_SPEC_ITEMS} values")
+        if depth > MAX_SPEC_DEPTH:
+            raise ValueError(f"{where}: nested deeper than {MAX_SPEC_DEPTH} levels")
+        if isinstance(node, str) and len(node) > MAX_SPEC_STRING:
+            raise ValueError(f"{where}: a string of {len(node)} characters, at most "
+                             f"{MAX_SPEC_STRING}")
+        if isinstance(node, dict):
+            for key, value in node.items():
+                k = str(key)
+                if len(k) > MAX_SPEC_STRING:
+                    raise ValueError(f"{where}: a key of {len(k)} characters, at most "
+                                     f"{MAX_SPEC_STRING}")
+                stack.append((value, f"{where}.{k}", depth + 1))
+        elif isinstance(node, list):
+            stack.extend((v, f"{where}[{i}]", depth + 1) for i, v in enumerate(node))
 
 
 class Created(BaseModel):
@@ -66,6 +111,14 @@ class ProcessNoiseRequest(BaseModel):
     latitude: float = Field(default=45.0, gt=-90.0, lt=90.0, allow_inf_nan=False,
                             description="latitude of the static nominal state, deg "
                                         "(the navigation frame is singular at the poles)")
+
+    @field_validator("spec")
+    @classmethod
+    def _bounded_spec(cls, spec: dict[str, Any] | None) -> dict[str, Any] | None:
+        """Strings, nesting and size of the spec are bounded (:func:`check_spec_size`)."""
+        if spec is not None:
+            check_spec_size(spec)
+        return spec
 
 
 class Health(BaseModel):

@@ -32,7 +32,12 @@ class Settings:
     data_dir : Path
         Where uploads, validated recordings, results and the SQLite database live.
     max_upload_mb : float
-        Largest accepted request body, MiB (``IMUNOISE_MAX_UPLOAD_MB``, default 1024).
+        Largest accepted upload body (``POST /recordings``), MiB (``IMUNOISE_MAX_UPLOAD_MB``,
+        default 1024).
+    max_json_kb : float
+        Largest accepted body on every other endpoint (``POST /process-noise`` and any JSON
+        request), KiB (``IMUNOISE_MAX_JSON_KB``, default 1024). A real request is well under
+        10 KiB; the budget keeps a parse of a huge document from growing the server.
     api_token : str or None
         Bearer token required on every writing endpoint (``IMUNOISE_API_TOKEN``).
     workers : int
@@ -51,13 +56,15 @@ class Settings:
         A job interrupted by the server stopping is re-run on start, up to this many attempts
         in all (``IMUNOISE_MAX_ATTEMPTS``, default 3); then it is failed.
     max_columns, max_rows : int
-        Limits on an uploaded recording's shape.
+        Limits on an uploaded recording's shape, enforced while it is parsed
+        (:attr:`read_limits`).
     max_form_bytes : int
         Limit on each form field's length, bytes.
     """
 
     data_dir: Path = field(default_factory=lambda: Path("imunoise-data"))
     max_upload_mb: float = 1024.0
+    max_json_kb: float = 1024.0
     api_token: str | None = None
     workers: int = 2
     dask_scheduler: str | None = None
@@ -75,6 +82,23 @@ class Settings:
         return int(self.max_upload_mb * MIB)
 
     @property
+    def max_json_bytes(self) -> int:
+        """``max_json_kb`` in bytes."""
+        return int(self.max_json_kb * 1024)
+
+    @property
+    def read_limits(self) -> Any:
+        """The :class:`imunoise.recording.ReadLimits` an upload is validated with: its
+        decompressed bytes count against ``max_upload_mb`` (a 1 MB ``.csv.gz`` may not expand
+        past what an uncompressed upload could be), ``max_rows``/``max_columns`` as they are
+        parsed, lines ≤ 64 KiB, runs of blank/comment lines and the header ≤ 1 MiB each."""
+        from imunoise.recording import ReadLimits
+
+        return ReadLimits(max_bytes=max(1, self.max_upload_bytes), max_rows=self.max_rows,
+                          max_columns=self.max_columns, max_line_bytes=64 << 10,
+                          max_blank_bytes=1 << 20, max_header_bytes=1 << 20)
+
+    @property
     def db_path(self) -> Path:
         """The SQLite database file."""
         return self.data_dir / "imunoise.sqlite3"
@@ -85,6 +109,7 @@ class Settings:
         s = cls(
             data_dir=Path(os.environ.get("IMUNOISE_DATA_DIR", "imunoise-data")),
             max_upload_mb=_env_float("IMUNOISE_MAX_UPLOAD_MB", 1024.0),
+            max_json_kb=_env_float("IMUNOISE_MAX_JSON_KB", 1024.0),
             api_token=os.environ.get("IMUNOISE_API_TOKEN") or None,
             workers=int(_env_float("IMUNOISE_WORKERS", 2)),
             dask_scheduler=os.environ.get("IMUNOISE_DASK_SCHEDULER") or None,

@@ -6,18 +6,27 @@ read while one writes. All paths under the data directory are built from server-
 
 from __future__ import annotations
 
+import errno
 import json
+import logging
 import os
+import shutil
 import sqlite3
 import threading
 import time
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
-__all__ = ["JOB_STATES", "Store", "atomic_write", "new_id"]
+__all__ = ["JOB_STATES", "DiskFullError", "Store", "atomic_write", "is_disk_full", "new_id"]
+
+log = logging.getLogger("imunoise.store")
+_T = TypeVar("_T")
+
+#: errno values that mean "the disk (or the user's quota) is full".
+_FULL_ERRNOS = frozenset({errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)})
 
 JOB_STATES = ("queued", "running", "succeeded", "failed")
 
@@ -51,15 +60,70 @@ def new_id() -> str:
     return uuid.uuid4().hex
 
 
+class DiskFullError(OSError):
+    """The data directory's disk (or quota) is full: a file or the database cannot be written.
+
+    Its message names what was being written but no absolute server path, so it can be shown
+    to clients (HTTP 507) and stored as a job's error.
+    """
+
+    def __init__(self, message: str) -> None:
+        super().__init__(errno.ENOSPC, message)
+        self.message = message
+
+    def __str__(self) -> str:
+        return self.message
+
+
+def is_disk_full(exc: BaseException) -> bool:
+    """Whether ``exc`` says the disk is full.
+
+    Parameters
+    ----------
+    exc : BaseException
+        An error raised while writing a file or the SQLite database.
+
+    Returns
+    -------
+    bool
+        True for an :class:`OSError` with ``ENOSPC`` / ``EDQUOT`` and for SQLite's
+        ``SQLITE_FULL`` ("database or disk is full").
+    """
+    if isinstance(exc, OSError):
+        return exc.errno in _FULL_ERRNOS
+    if isinstance(exc, sqlite3.Error):
+        code = getattr(exc, "sqlite_errorcode", None)
+        return code == sqlite3.SQLITE_FULL or "database or disk is full" in str(exc)
+    return False
+
+
 def atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temporary file in the same directory + rename)."""
+    """Write ``data`` to ``path`` atomically (temporary file in the same directory + rename).
+
+    Parameters
+    ----------
+    path : Path
+        The destination; it appears complete or not at all.
+    data : bytes
+        The file's content.
+
+    Raises
+    ------
+    OSError
+        When the file cannot be written (``ENOSPC`` on a full disk); the temporary file is
+        removed first, so a failed write leaves nothing behind.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 class Store:
@@ -94,8 +158,55 @@ class Store:
             yield con
             con.execute("COMMIT")
         except BaseException:
-            con.execute("ROLLBACK")
+            if con.in_transaction:  # a failed COMMIT (disk full) may have ended it already
+                try:
+                    con.execute("ROLLBACK")
+                except sqlite3.Error:  # never hide the original error
+                    log.debug("rollback failed", exc_info=True)
             raise
+
+    def _write(self, what: str, fn: Callable[[sqlite3.Connection], _T],
+               attempts: int = 4) -> _T:
+        """Run ``fn`` in one transaction, retrying when the disk is full.
+
+        A full disk usually still lets SQLite (WAL mode) update or delete rows: the write-ahead
+        log is reused from its start after a checkpoint. So on ``SQLITE_FULL`` this
+        checkpoints the log (``wal_checkpoint(RESTART)``) and tries again, a few times.
+
+        Parameters
+        ----------
+        what : str
+            What is being written, for the error message ("the job's status").
+        fn : callable
+            Does the writes on the connection it is given; its result is returned.
+        attempts : int
+            Tries in all.
+
+        Raises
+        ------
+        DiskFullError
+            The database still cannot be written after ``attempts`` tries.
+        """
+        for attempt in range(attempts):
+            try:
+                with self.connect() as con:
+                    return fn(con)
+            except sqlite3.Error as exc:
+                if not is_disk_full(exc):
+                    raise
+                log.warning("database full while writing %s (attempt %d of %d)", what,
+                            attempt + 1, attempts)
+                self.checkpoint()
+                time.sleep(0.05 * (attempt + 1))
+        raise DiskFullError(f"no space left on the device: the database could not record "
+                            f"{what}")
+
+    def checkpoint(self) -> None:
+        """Copy the write-ahead log into the database so later writes reuse its space."""
+        try:
+            self._con().execute("PRAGMA wal_checkpoint(RESTART)").fetchall()
+        except sqlite3.Error:
+            log.debug("checkpoint failed", exc_info=True)
 
     # -- paths ---------------------------------------------------------------------------
     def upload_path(self, rec_id: str, suffix: str) -> Path:
@@ -145,20 +256,34 @@ class Store:
         return [self._recording(r) for r in rows]
 
     def delete_recording(self, rec_id: str) -> None:
-        """Delete a recording, its jobs and files."""
-        with self.connect() as con:
-            row = con.execute("SELECT upload FROM recordings WHERE id = ?",
-                              (rec_id,)).fetchone()
+        """Delete a recording's files, then its row and jobs.
+
+        The files go first, so deleting works on a full disk (it is how space is freed): the
+        database's delete then has room, and is retried after a checkpoint if it has not.
+
+        Raises
+        ------
+        DiskFullError
+            The files are gone but the database still could not delete the row (retrying the
+            delete finishes it).
+        """
+        row = self._con().execute("SELECT upload FROM recordings WHERE id = ?",
+                                  (rec_id,)).fetchone()
+        if row is not None:
+            self.remove_files(rec_id, Path(row["upload"]))
+
+        def delete(con: sqlite3.Connection) -> None:
             con.execute("DELETE FROM jobs WHERE recording_id = ?", (rec_id,))
             con.execute("DELETE FROM recordings WHERE id = ?", (rec_id,))
-        if row is not None:
-            for p in (Path(row["upload"]), self.data_path(rec_id)):
+        self._write("the deletion of the recording", delete)
+
+    def remove_files(self, rec_id: str, upload: Path | None = None) -> None:
+        """Remove a recording's stored files (upload, validated copy, results); never raises
+        for a file that is already gone."""
+        for p in (upload, self.data_path(rec_id)):
+            if p is not None:
                 p.unlink(missing_ok=True)
-            rdir = self.result_dir(rec_id)
-            if rdir.exists():
-                for f in rdir.iterdir():
-                    f.unlink(missing_ok=True)
-                rdir.rmdir()
+        shutil.rmtree(self.result_dir(rec_id), ignore_errors=True)
 
     # -- jobs ----------------------------------------------------------------------------
     @staticmethod
@@ -220,15 +345,22 @@ class Store:
             return cur.rowcount > 0
 
     def finish_job(self, job_id: str, status: str, error: str | None = None) -> bool:
-        """queued/running → ``status`` ("succeeded" or "failed"); False if already finished."""
+        """queued/running → ``status`` ("succeeded" or "failed"); False if already finished.
+
+        Raises
+        ------
+        DiskFullError
+            The database cannot record it (full disk, after retries).
+        """
         if status not in ("succeeded", "failed"):
             raise ValueError(f"finish_job: {status!r} is not a final state")
-        with self.connect() as con:
+        def finish(con: sqlite3.Connection) -> bool:
             cur = con.execute(
                 "UPDATE jobs SET status=?, finished=?, error=?, progress=CASE WHEN ?='succeeded' "
                 "THEN 1.0 ELSE progress END WHERE id=? AND status IN ('queued', 'running')",
                 (status, time.time(), error, status, job_id))
             return cur.rowcount > 0
+        return self._write("the job's status", finish)
 
     def requeue_unfinished(self, max_attempts: int) -> list[dict[str, Any]]:
         """After a restart: put the jobs that were queued or running back to queued and return
@@ -246,12 +378,19 @@ class Store:
         return [self._job(r) for r in rows]
 
     def fail_if_unfinished(self, job_id: str, error: str) -> bool:
-        """Mark a job failed unless it already finished; True if it was marked."""
-        now = time.time()
-        with self.connect() as con:
+        """Mark a job failed unless it already finished; True if it was marked.
+
+        Raises
+        ------
+        DiskFullError
+            The database cannot record it (full disk, after retries).
+        """
+        def fail(con: sqlite3.Connection) -> bool:
             cur = con.execute("UPDATE jobs SET status='failed', finished=?, error=? WHERE id=? "
-                              "AND status IN ('queued', 'running')", (now, error, job_id))
+                              "AND status IN ('queued', 'running')",
+                              (time.time(), error, job_id))
             return cur.rowcount > 0
+        return self._write("the job's failure", fail)
 
     def set_progress(self, job_id: str, progress: float) -> None:
         """Update a running job's progress (0..1)."""

@@ -11,8 +11,15 @@ must stay on a local disk), the server's executor writes both.
 from __future__ import annotations
 
 import dataclasses
+import errno
 import json
+import logging
+import os
+import shutil
+import sqlite3
+import sys
 import time
+import uuid
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -22,10 +29,26 @@ import numpy as np
 from imunoise import pipeline as analysis
 from imunoise import recording, report
 from imunoise.errors import ImunoiseError
-from imunoise.service.store import Store, atomic_write
+from imunoise.service.store import DiskFullError, Store, atomic_write, is_disk_full
 
-__all__ = ["analyze_files", "load_validated", "local_job", "remote_job", "run_job",
-           "save_validated", "write_results"]
+__all__ = ["EXIT_NO_SPACE", "ResultWriteError", "analyze_files", "load_validated", "local_job",
+           "remote_job", "run_job", "save_validated", "write_results"]
+
+log = logging.getLogger("imunoise.worker")
+
+#: Exit status of a local worker that could not record its job's outcome because the disk is
+#: full (the value of ``ENOSPC``); the executor then fails the job itself.
+EXIT_NO_SPACE = errno.ENOSPC
+
+#: What each result file is, for error messages (never a server path).
+_KINDS = {"analysis.json": "the analysis JSON (analysis.json)",
+          "report.html": "the HTML report (report.html)",
+          "kalibr.yaml": "Kalibr's imu.yaml (kalibr.yaml)"}
+
+
+class ResultWriteError(ImunoiseError):
+    """The result files could not be written (a full disk, usually); the message says which
+    file kind and why, without server paths."""
 
 
 def save_validated(rec: Any, path: Path) -> None:
@@ -78,14 +101,71 @@ def analyze_files(rec: Any, progress: Callable[[float], None] | None = None
     return files
 
 
+def _write_reason(exc: OSError, name: str) -> str:
+    """A job error for ``exc`` raised while writing result file ``name`` (no server path)."""
+    kind = _KINDS.get(name, name)
+    if is_disk_full(exc):
+        quota = " (disk quota exceeded)" if exc.errno == getattr(errno, "EDQUOT", None) else ""
+        return (f"could not write the results: no space left on the device{quota} while "
+                f"writing {kind}; free space on the server and re-upload the recording")
+    reason = exc.strerror or type(exc).__name__
+    return f"could not write the results: {reason} while writing {kind}"
+
+
+def _write_file(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` and flush it to the disk (raises OSError)."""
+    with open(path, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
 def write_results(store: Store, rec_id: str, files: dict[str, bytes]) -> None:
-    """Write the result files atomically (a file of an earlier run not produced now goes)."""
+    """Write the result files: all of them, or none.
+
+    Each file is written to a temporary file in the result directory first; only when every
+    one is complete are they renamed into place (and a file of an earlier run that is not
+    produced now is removed). On any error the temporaries are removed.
+
+    Parameters
+    ----------
+    store : Store
+        The data directory.
+    rec_id : str
+        The recording.
+    files : dict
+        Result file name → content (names from :data:`RESULT_FILES`).
+
+    Raises
+    ------
+    ResultWriteError
+        A file could not be written; the message says "no space left on the device" on a full
+        disk and names the file kind, never a server path.
+    """
     rdir = store.result_dir(rec_id)
-    for name in RESULT_FILES:
-        if name in files:
-            atomic_write(rdir / name, files[name])
-        else:
-            (rdir / name).unlink(missing_ok=True)
+    tmps: dict[str, Path] = {}
+    name = RESULT_FILES[0]
+    try:
+        rdir.mkdir(parents=True, exist_ok=True)
+        for name in RESULT_FILES:
+            if name in files:
+                tmps[name] = rdir / f".{name}.{uuid.uuid4().hex}.tmp"
+                _write_file(tmps[name], files[name])
+        for name in RESULT_FILES:
+            if name in tmps:
+                os.replace(tmps.pop(name), rdir / name)
+            else:
+                (rdir / name).unlink(missing_ok=True)
+    except OSError as exc:
+        raise ResultWriteError(_write_reason(exc, name)) from None
+    finally:
+        for tmp in tmps.values():
+            tmp.unlink(missing_ok=True)
+        try:
+            if rdir.is_dir() and not any(rdir.iterdir()):
+                rdir.rmdir()  # nothing was written (no partial results of a first run)
+        except OSError:  # never hide the error being raised
+            log.debug("could not remove %s", rdir, exc_info=True)
 
 
 def _describe_error(exc: BaseException) -> str:
@@ -116,14 +196,28 @@ def run_job(data_dir: str, job_id: str, rec_id: str) -> str:
     try:
         if not store.start_job(job_id):
             return "skipped"
+
+        def progress(frac: float) -> None:
+            try:
+                store.set_progress(job_id, frac)
+            except sqlite3.Error:  # best effort: a full disk must not fail the analysis
+                log.debug("progress of job %s not recorded", job_id, exc_info=True)
+
         try:
             rec = load_validated(store.data_path(rec_id))
-            files = analyze_files(rec, _throttled(lambda f: store.set_progress(job_id, f)))
-            write_results(store, rec_id, files)
+            files = analyze_files(rec, _throttled(progress))
+            write_results(store, rec_id, files)  # all files or none; no temporaries left
         except Exception as exc:
             store.finish_job(job_id, "failed", _describe_error(exc))
             return "failed"
-        store.finish_job(job_id, "succeeded")
+        try:
+            store.finish_job(job_id, "succeeded")
+        except DiskFullError:
+            # the results are complete but unrecorded: remove them, then record the failure
+            shutil.rmtree(store.result_dir(rec_id), ignore_errors=True)
+            store.finish_job(job_id, "failed", "no space left on the device: the job's "
+                                               "success could not be recorded")
+            return "failed"
         return "succeeded"
     finally:
         store.close()
@@ -164,9 +258,17 @@ def _exit_with(server_pid: int) -> None:
 
 
 def local_job(data_dir: str, job_id: str, rec_id: str, server_pid: int) -> None:
-    """Entry point of a LocalExecutor worker process (see :func:`run_job`)."""
+    """Entry point of a LocalExecutor worker process (see :func:`run_job`).
+
+    When the database cannot record the job's outcome because the disk is full, the process
+    exits with :data:`EXIT_NO_SPACE` and the executor fails the job.
+    """
     _exit_with(server_pid)
-    run_job(data_dir, job_id, rec_id)
+    try:
+        run_job(data_dir, job_id, rec_id)
+    except DiskFullError:
+        log.error("job %s: the disk is full; its outcome could not be recorded", job_id)
+        sys.exit(EXIT_NO_SPACE)
 
 
 #: dask event topic of the remote jobs' progress messages.

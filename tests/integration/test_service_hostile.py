@@ -212,7 +212,8 @@ def test_one_row_and_header_only(c: httpx.Client) -> None:
 
 def test_too_many_columns(c: httpx.Client) -> None:
     wide = ",".join(f"c{i}" for i in range(100)) + "\n" + ("1," * 99 + "1\n") * 40
-    refused(upload(c, wide, rate="100"), 422, "100 channels", "64")
+    # refused while parsing (the service's read budget), before any array is built
+    refused(upload(c, wide, rate="100"), 422, "100 columns", "line 1", "max_columns=64")
 
 
 def test_pickle_bearing_npy_and_npz(c: httpx.Client) -> None:

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 import re
 import shutil
+import sqlite3
 import warnings
 from pathlib import Path
 from typing import Any
@@ -21,10 +23,22 @@ from imunoise.recording import options
 from imunoise.service.deps import BodyTooLarge, executor_of, require_token, settings_of, store_of
 from imunoise.service.jobs import QueueFullError
 from imunoise.service.schemas import Created, RecordingInfo
-from imunoise.service.store import new_id
+from imunoise.service.store import is_disk_full, new_id
 from imunoise.service.worker import save_validated
 
 router = APIRouter(tags=["recordings"])
+log = logging.getLogger("imunoise.service")
+
+#: HTTP 507 Insufficient Storage: the server's disk is full.
+DISK_FULL = 507
+_DISK_FULL_UPLOAD = ("no space left on the server's disk to store the upload; the service "
+                     "keeps serving the existing results; retry when space has been freed "
+                     "(e.g. by deleting recordings)")
+
+
+def _disk_full(detail: str) -> HTTPException:
+    """A 507 Insufficient Storage error with ``detail`` (JSON ``{"detail": ...}``)."""
+    return HTTPException(DISK_FULL, detail)
 
 #: Loader options accepted as form fields (multipart) or query parameters (raw body).
 OPTIONS = ("rate", "time_column", "time_unit", "columns", "gyro_unit", "accel_unit", "units",
@@ -118,10 +132,11 @@ def _parse_options(opts: dict[str, str]) -> dict[str, Any]:
     return kw
 
 
-def _validate(path: Path, kw: dict[str, Any], max_columns: int, max_rows: int) -> Any:
+def _validate(path: Path, kw: dict[str, Any], max_columns: int, max_rows: int,
+              limits: Any = None) -> Any:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the findings are in rec.warnings
-        rec = recording.load(path, **kw)
+        rec = recording.load(path, **kw, limits=limits)
     if rec.n_channels > max_columns:
         raise HTTPException(422, f"{rec.n_channels} channels: at most {max_columns} accepted")
     if rec.n_samples > max_rows:
@@ -145,7 +160,9 @@ async def _receive_upload(request: Request, tmp: Path, max_field: int) -> tuple[
                 msg = (f"a form field is too long: more than {_PARSER_SLACK * max_field} bytes; "
                        f"each form field is limited to {max_field} bytes")
             raise HTTPException(422, f"malformed multipart body: {msg}") from None
-        except Exception as exc:  # malformed multipart
+        except Exception as exc:  # malformed multipart (or its spool file hit a full disk)
+            if is_disk_full(exc):
+                raise _disk_full(_DISK_FULL_UPLOAD) from None
             raise HTTPException(422, f"malformed multipart body: {exc}") from None
         upload = form.get("file")
         if not isinstance(upload, UploadFile):
@@ -199,38 +216,64 @@ async def upload_recording(request: Request) -> Created:
         raise HTTPException(503, "the analysis queue is full; retry later",
                             headers={"Retry-After": "5"})
     tmp = store.tmp_path()
+    created: list[Path] = []  # files of this upload, removed if it does not complete
+    rec_id, job_id = new_id(), new_id()
     try:
-        suffix, name, opts = await _receive_upload(request, tmp, settings.max_form_bytes)
-        if tmp.stat().st_size == 0:
-            raise HTTPException(422, "empty upload: the file has no content")
-        rec_id, job_id = new_id(), new_id()
-        upload = store.upload_path(rec_id, suffix)
-        tmp.replace(upload)
-        try:
-            rec = await run_in_threadpool(_validate, upload, _loader_kwargs(opts),
-                                          settings.max_columns, settings.max_rows)
-        except UnsupportedFormatError as exc:
-            upload.unlink(missing_ok=True)
-            raise HTTPException(415, str(exc).replace(upload.name, "upload")) from None
-        except ImunoiseError as exc:
-            upload.unlink(missing_ok=True)
-            raise HTTPException(422, str(exc).replace(upload.name, "upload")) from None
-        except BaseException:
-            upload.unlink(missing_ok=True)
+        return await _store_upload(request, tmp, rec_id, job_id, created)
+    except (OSError, sqlite3.Error) as exc:
+        if not is_disk_full(exc):
             raise
-        rec = dataclasses.replace(rec, source=name)  # the display name, not the stored file's
-        await run_in_threadpool(save_validated, rec, store.data_path(rec_id))
-        meta = rec.to_dict()
-        store.add_recording(rec_id, name, str(upload), meta, {}, job_id)
-        try:
-            executor_of(request).submit(job_id, rec_id)
-        except QueueFullError:
-            store.delete_recording(rec_id)
-            raise HTTPException(503, "the analysis queue is full; retry later",
-                                headers={"Retry-After": "5"}) from None
-        return Created(id=rec_id, job_id=job_id)
+        log.warning("upload refused: the disk is full (%s)", type(exc).__name__)
+        for p in created:
+            p.unlink(missing_ok=True)
+        raise _disk_full(_DISK_FULL_UPLOAD) from None
     finally:
         tmp.unlink(missing_ok=True)
+
+
+async def _store_upload(request: Request, tmp: Path, rec_id: str, job_id: str,
+                        created: list[Path]) -> Created:
+    """Receive, validate and store an upload; the stored files are appended to ``created``.
+
+    Raises
+    ------
+    OSError or sqlite3.Error
+        When a file or the database cannot be written (the caller answers 507 on a full
+        disk and removes ``created``).
+    """
+    store, settings = store_of(request), settings_of(request)
+    suffix, name, opts = await _receive_upload(request, tmp, settings.max_form_bytes)
+    if tmp.stat().st_size == 0:
+        raise HTTPException(422, "empty upload: the file has no content")
+    upload = store.upload_path(rec_id, suffix)
+    tmp.replace(upload)
+    created.append(upload)
+    try:
+        rec = await run_in_threadpool(_validate, upload, _loader_kwargs(opts),
+                                      settings.max_columns, settings.max_rows,
+                                      settings.read_limits)
+    except UnsupportedFormatError as exc:
+        upload.unlink(missing_ok=True)
+        raise HTTPException(415, str(exc).replace(upload.name, "upload")) from None
+    except ImunoiseError as exc:
+        upload.unlink(missing_ok=True)
+        raise HTTPException(422, str(exc).replace(upload.name, "upload")) from None
+    except BaseException:
+        upload.unlink(missing_ok=True)
+        raise
+    rec = dataclasses.replace(rec, source=name)  # the display name, not the stored file's
+    created.append(store.data_path(rec_id))
+    await run_in_threadpool(save_validated, rec, store.data_path(rec_id))
+    meta = rec.to_dict()
+    store.add_recording(rec_id, name, str(upload), meta, {}, job_id)
+    created.clear()  # stored: a later failure is handled by deleting the recording
+    try:
+        executor_of(request).submit(job_id, rec_id)
+    except QueueFullError:
+        store.delete_recording(rec_id)
+        raise HTTPException(503, "the analysis queue is full; retry later",
+                            headers={"Retry-After": "5"}) from None
+    return Created(id=rec_id, job_id=job_id)
 
 
 def _existing(request: Request, rec_id: str) -> dict[str, Any]:
@@ -256,12 +299,29 @@ async def get_recording(rec_id: str, request: Request) -> dict[str, Any]:
 
 @router.delete("/recordings/{rec_id}", status_code=204, dependencies=[Depends(require_token)])
 def delete_recording(rec_id: str, request: Request) -> Response:
-    """Delete a recording and its results (409 while its analysis runs)."""
+    """Delete a recording and its results (409 while its analysis runs).
+
+    Works on a full disk (the files are removed first, which frees space for the database's
+    delete); 507 if the database still cannot be written, 503 if it is busy.
+    """
     info = _existing(request, rec_id)
-    if info["job"] and info["job"]["status"] in ("queued", "running"):
+    job = info["job"]
+    pending = getattr(executor_of(request), "pending_failure", None)
+    if job and job["status"] in ("queued", "running") \
+            and (pending is None or pending(job["id"]) is None):  # (failed, unrecorded: ok)
         raise HTTPException(409, "the recording's analysis is still "
-                                 f"{info['job']['status']}; delete it when it has finished")
-    store_of(request).delete_recording(rec_id)
+                                 f"{job['status']}; delete it when it has finished")
+    try:
+        store_of(request).delete_recording(rec_id)
+    except (OSError, sqlite3.Error) as exc:
+        log.warning("delete of recording %s failed: %s: %s", rec_id, type(exc).__name__, exc)
+        if isinstance(exc, sqlite3.OperationalError) and "locked" in str(exc):
+            raise HTTPException(503, "the database is busy; retry the delete",
+                                headers={"Retry-After": "2"}) from None
+        why = "no space left on the server's disk" if is_disk_full(exc) else \
+            f"the server's storage failed ({type(exc).__name__})"
+        raise _disk_full(f"{why}: the recording's files were removed but the database could "
+                         "not record the deletion; retry the delete") from None
     return Response(status_code=204)
 
 

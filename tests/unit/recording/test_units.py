@@ -135,7 +135,8 @@ def test_wrong_dimension_names_column_unit_and_fitting_kinds(tmp_path: Path, hea
 def test_a_hostile_header_unit_is_refused_cleanly(tmp_path: Path) -> None:
     """A long unit (here 10 000 parentheses) is an error, not a RecursionError."""
     path, _ = _csv(tmp_path, "t [s],gx [" + "(" * 10_000 + "]")
-    with pytest.raises(RecordingError, match=r"'gx'.*1 to 100 characters"):
+    with pytest.raises(RecordingError, match=r"column 1 \(0-based\), 'gx \[\(.*10005 "
+                                             r"characters.*max_field_chars=256"):
         load(path)
 
 
