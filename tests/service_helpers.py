@@ -46,7 +46,9 @@ class Server:
 
 def _start(data_dir: Path, port: int, env: Mapping[str, str] | None, args: list[str],
            log: Path) -> Server:
-    full_env = {**os.environ, **(env or {})}
+    # one server process unless a test asks for more: the process-tree, RSS and kill tests
+    # watch that process (tests/integration/test_service_processes.py runs several)
+    full_env = {**os.environ, "IMUNOISE_PROCESSES": "1", **(env or {})}
     cmd = [sys.executable, "-m", "imunoise", "serve", "--host", "127.0.0.1", "--port",
            str(port), "--data-dir", str(data_dir), *args]
     fh = open(log, "ab")  # kept open for the process lifetime

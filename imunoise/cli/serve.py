@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
+import os
 import sys
 from typing import Any
 
@@ -15,12 +18,12 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     try:
         import uvicorn
 
-        from imunoise.service.app import create_app
+        from imunoise.service.app import SETTINGS_ENV, create_app
         from imunoise.service.settings import Settings
     except ImportError as exc:  # pragma: no cover - the service dependencies are required
         raise ImunoiseError(f"serve: the web service needs its dependencies ({exc.name})") \
             from None
-    for name in ("workers", "max_queue", "max_attempts"):
+    for name in ("workers", "max_queue", "max_attempts", "processes"):
         value = getattr(args, name)
         if value is not None and value < 1:
             raise ImunoiseError(f"--{name.replace('_', '-')}: must be >= 1, got {value}")
@@ -34,12 +37,21 @@ def _cmd_serve(args: argparse.Namespace) -> int:
                                  dask_scheduler=args.dask, max_queue=args.max_queue,
                                  job_timeout=args.job_timeout, max_attempts=args.max_attempts,
                                  max_upload_mb=args.max_upload_mb,
-                                 max_json_kb=args.max_json_kb)
+                                 max_json_kb=args.max_json_kb, processes=args.processes)
+    settings = dataclasses.replace(settings, data_dir=settings.data_dir.resolve())
     where = (f"dask {settings.dask_scheduler}" if settings.dask_scheduler
              else f"{settings.workers} worker processes")
     print(f"imunoise: serving on http://{args.host}:{args.port} (data in "
-          f"{settings.data_dir.resolve()}, {where})", file=sys.stderr, flush=True)
-    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="warning")
+          f"{settings.data_dir}, {settings.processes} server processes, jobs on {where})",
+          file=sys.stderr, flush=True)
+    if settings.processes == 1:
+        uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="warning")
+        return 0
+    # N processes on one socket (uvicorn's supervisor restarts one that dies); each builds
+    # its app with serve_app() from these settings, and one of them runs the jobs
+    os.environ[SETTINGS_ENV] = json.dumps(settings.to_json())
+    uvicorn.run("imunoise.service.app:serve_app", factory=True, workers=settings.processes,
+                host=args.host, port=args.port, log_level="warning")
     return 0
 
 
@@ -67,4 +79,7 @@ def add_parser(sub: Any) -> None:
     sv.add_argument("--max-json-kb", type=float, help="largest body of the other endpoints "
                                                       "(POST /process-noise), KiB "
                                                       "($IMUNOISE_MAX_JSON_KB, default 1024)")
+    sv.add_argument("--processes", type=int,
+                    help="server processes answering on the port; one of them runs the jobs "
+                         "($IMUNOISE_PROCESSES, default: the number of CPUs, at most 4)")
     sv.set_defaults(func=_cmd_serve)

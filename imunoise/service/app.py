@@ -1,36 +1,41 @@
 """The FastAPI application: a thin adapter over the imunoise library.
 
-``create_app(settings)`` wires the store (SQLite, WAL), the job executor (local worker processes
-or dask) and one router per resource. Jobs that were queued or running when the process died
-are re-run on start (up to ``max_attempts`` starts in all).
+``create_app(settings)`` wires the store (SQLite, WAL), the job dispatcher and one router per
+resource. Jobs that were queued or running when the process died are re-run on start (up to
+``max_attempts`` starts in all).
 
-Run one server process per data directory: each process has its own executor and re-runs the
-unfinished jobs on start, so two processes on one directory would run jobs twice. Scale the
-analyses out with ``--dask`` instead.
+Any number of server processes may serve one data directory (``imunoise serve --processes N``
+starts them on one socket): one of them, the holder of the data directory's executor lock,
+owns the job executor (local worker processes or dask) and runs every process's jobs; the
+others only serve, and one of them takes over when it dies (:mod:`imunoise.service.dispatch`).
+:func:`serve_app` is the factory each of those processes calls.
 """
 
 from __future__ import annotations
 
+import json
 import logging
+import os
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 
 from imunoise import __version__
 from imunoise.errors import ImunoiseError, UnsupportedFormatError
 from imunoise.service.deps import BodyLimit, RequireToken
-from imunoise.service.jobs import make_executor
+from imunoise.service.dispatch import Dispatcher
+from imunoise.service.reads import HotReads, health_json
 from imunoise.service.routes import datasheets, jobs, pages, process_noise, recordings
 from imunoise.service.schemas import Health
 from imunoise.service.settings import Settings
 from imunoise.service.store import Store
 
-__all__ = ["create_app"]
+__all__ = ["SETTINGS_ENV", "create_app", "serve_app"]
 
 _log = logging.getLogger("imunoise.service")
 
@@ -45,26 +50,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         store = Store(settings.data_dir)
-        store.clean_tmp()  # partial uploads of a killed server
-        # (a dask client connects here: blocking, so not on the event loop)
-        executor = await run_in_threadpool(make_executor, store, settings.workers,
-                                           settings.max_queue, settings.dask_scheduler,
-                                           settings.job_timeout)
+        dispatcher = Dispatcher(store, settings)
+        # the supervisor cleans partial uploads, starts the executor (a dask client connects
+        # here: blocking, so not on the event loop) and re-runs what was left unfinished
+        await run_in_threadpool(dispatcher.start)
         app.state.store = store
-        app.state.executor = executor
-        # no upload is ever lost: what was queued or running when the server stopped runs now
-        for job in store.requeue_unfinished(max(1, settings.max_attempts)):
-            executor.submit(job["id"], job["recording_id"], force=True)
+        app.state.executor = dispatcher
         try:
             yield
         finally:
-            await run_in_threadpool(executor.shutdown)
+            await run_in_threadpool(dispatcher.shutdown)
 
     app = FastAPI(title="imunoise", version=__version__, lifespan=lifespan,
                   description="IMU noise characterization: upload static recordings, get the "
                               "Allan family with intervals, noise terms, reports and Q.")
     app.state.settings = settings
-    # added last = runs first: CORS, then the token (before any body byte), then the budgets
+    # added last = runs first: CORS, then the token (before any body byte), then the budgets,
+    # then the hot reads (plain GETs answered without the router)
+    app.add_middleware(HotReads, state=app.state)
     upload = (settings.max_upload_bytes, "IMUNOISE_MAX_UPLOAD_MB")
     app.add_middleware(BodyLimit, limit=settings.max_json_bytes, setting="IMUNOISE_MAX_JSON_KB",
                        per_path={p: upload for p in UPLOAD_PATHS})
@@ -97,15 +100,54 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return JSONResponse({"detail": "internal error (logged)"}, status_code=500)
 
     @app.get("/health", response_model=Health, tags=["health"])
-    async def health(request: Request) -> Health:
-        """Liveness and the number of active jobs."""
+    async def health(request: Request) -> Response:
+        """Liveness, the number of active jobs, the answering process and its role."""
         # async: a probe must not wait for a free thread when every thread is busy with
         # uploads (a WAL read never waits for a writer)
-        kind = "dask" if settings.dask_scheduler else "local"
-        return Health(status="ok", version=__version__, executor=kind,
-                      active_jobs=request.app.state.store.count_active())
+        return Response(health_json(request.app.state.store, request.app.state.executor),
+                        media_type="application/json")
 
     for router in (recordings.router, jobs.router, datasheets.router, process_noise.router,
                    pages.router):
         app.include_router(router)
     return app
+
+
+#: Environment variable through which ``imunoise serve --processes N`` hands its settings to
+#: the server processes (JSON of :class:`Settings`).
+SETTINGS_ENV = "IMUNOISE_SERVE_SETTINGS"
+
+
+def serve_app() -> FastAPI:
+    """The app of one of the server processes of ``imunoise serve --processes N``.
+
+    The settings come from :data:`SETTINGS_ENV` (else from the environment). The process ends
+    when the process that started it ends — a killed ``imunoise serve`` leaves no server
+    process behind, nor the worker processes of its supervisor.
+    """
+    raw = os.environ.get(SETTINGS_ENV)
+    settings = Settings.from_json(json.loads(raw)) if raw else Settings.from_env()
+    _end_with_parent()
+    return create_app(settings)
+
+
+def _end_with_parent() -> None:
+    """End this process (exit status 1) as soon as its parent process has ended."""
+    import select
+    import threading
+
+    parent = os.getppid()
+    try:
+        fd = os.pidfd_open(parent)
+    except ProcessLookupError:
+        os._exit(1)
+    except (AttributeError, OSError):  # pragma: no cover - no pidfd (not Linux >= 5.3)
+        return
+
+    def watch() -> None:
+        select.select([fd], [], [])  # readable once the parent has exited
+        _log.error("the parent process %d ended: stopping server process %d", parent,
+                   os.getpid())
+        os._exit(1)
+
+    threading.Thread(target=watch, name="imunoise-parent-watch", daemon=True).start()

@@ -128,3 +128,6 @@ class Health(BaseModel):
     version: str
     executor: str
     active_jobs: int
+    pid: int = Field(description="the answering server process")
+    supervisor: bool = Field(description="whether this process runs the jobs (one per data "
+                                         "directory; the others only serve)")

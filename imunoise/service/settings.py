@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Settings"]
+__all__ = ["Settings", "default_processes"]
 
 #: One mebibyte, bytes.
 MIB = 1024 * 1024
@@ -21,6 +22,15 @@ def _env_float(name: str, default: float) -> float:
         return float(raw)
     except ValueError:
         raise SystemExit(f"imunoise serve: {name}={raw!r} is not a number") from None
+
+
+def default_processes() -> int:
+    """Server processes by default: one per CPU this process may use, at most 4."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        cpus = os.cpu_count() or 1
+    return max(1, min(4, cpus))
 
 
 @dataclass(frozen=True)
@@ -60,6 +70,10 @@ class Settings:
         (:attr:`read_limits`).
     max_form_bytes : int
         Limit on each form field's length, bytes.
+    processes : int
+        Server processes answering requests on one socket (``IMUNOISE_PROCESSES``, default
+        the number of CPUs, at most 4). One of them runs the jobs; see
+        :mod:`imunoise.service.dispatch`.
     """
 
     data_dir: Path = field(default_factory=lambda: Path("imunoise-data"))
@@ -75,6 +89,7 @@ class Settings:
     max_columns: int = 64
     max_rows: int = 100_000_000
     max_form_bytes: int = 4096
+    processes: int = 1
 
     @property
     def max_upload_bytes(self) -> int:
@@ -118,8 +133,25 @@ class Settings:
             max_queue=int(_env_float("IMUNOISE_MAX_QUEUE", 64)),
             job_timeout=_env_float("IMUNOISE_JOB_TIMEOUT", 3600.0),
             max_attempts=int(_env_float("IMUNOISE_MAX_ATTEMPTS", 3)),
+            processes=int(_env_float("IMUNOISE_PROCESSES", default_processes())),
         )
         clean = {k: v for k, v in overrides.items() if v is not None}
         if "data_dir" in clean:
             clean["data_dir"] = Path(clean["data_dir"])
         return replace(s, **clean)
+
+    def to_json(self) -> dict[str, Any]:
+        """The settings as JSON-ready values (handed to the server processes)."""
+        out = dataclasses.asdict(self)
+        out["data_dir"] = str(self.data_dir)
+        out["cors_origins"] = list(self.cors_origins)
+        return out
+
+    @classmethod
+    def from_json(cls, doc: dict[str, Any]) -> Settings:
+        """Settings from :meth:`to_json`'s output."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        values = {k: v for k, v in doc.items() if k in names}
+        values["data_dir"] = Path(values.get("data_dir", "imunoise-data"))
+        values["cors_origins"] = tuple(values.get("cors_origins", ()))
+        return cls(**values)

@@ -232,7 +232,8 @@ class Store:
         now = time.time()
         with self.connect() as con:
             con.execute("INSERT INTO recordings VALUES (?, ?, ?, ?, ?, ?)",
-                        (rec_id, name, now, upload, json.dumps(meta), json.dumps(options)))
+                        (rec_id, name, now, upload, json.dumps(meta, allow_nan=False),
+                         json.dumps(options)))
             con.execute("INSERT INTO jobs (id, recording_id, status, created) VALUES "
                         "(?, ?, 'queued', ?)", (job_id, rec_id, now))
 
@@ -249,6 +250,30 @@ class Store:
         row = self._con().execute("SELECT * FROM recordings WHERE id = ?",
                                   (rec_id,)).fetchone()
         return None if row is None else self._recording(row)
+
+    def get_recording_json(self, rec_id: str) -> bytes | None:
+        """:meth:`get_recording` as its JSON document, or None: the stored metadata text is
+        spliced in as it is (not parsed and written again), so the cost does not grow with the
+        number of warnings or segments it lists."""
+        con = self._con()
+        row = con.execute("SELECT id, name, created, meta FROM recordings WHERE id = ?",
+                          (rec_id,)).fetchone()
+        if row is None:
+            return None
+        job = con.execute("SELECT * FROM jobs WHERE recording_id = ? ORDER BY created DESC "
+                          "LIMIT 1", (rec_id,)).fetchone()
+        meta = str(row["meta"]).strip()
+        head = json.dumps({"id": row["id"], "name": row["name"], "created": row["created"]})
+        tail = json.dumps({"job": None if job is None else self._job(job)}, allow_nan=False)
+        inner = meta[1:-1].strip()  # the stored object without its braces
+        parts = [head[:-1], inner, tail[1:]] if inner else [head[:-1], tail[1:]]
+        return ", ".join(parts).encode()
+
+    def latest_job(self, rec_id: str) -> dict[str, Any] | None:
+        """The latest job of a recording, or None (no such recording, or no job)."""
+        row = self._con().execute("SELECT * FROM jobs WHERE recording_id = ? ORDER BY created "
+                                  "DESC LIMIT 1", (rec_id,)).fetchone()
+        return None if row is None else self._job(row)
 
     def list_recordings(self) -> list[dict[str, Any]]:
         """All recordings, newest first."""
@@ -308,6 +333,12 @@ class Store:
         rows = self._con().execute("SELECT * FROM jobs WHERE status IN ('queued', 'running') "
                                    "ORDER BY created").fetchall()
         return [self._job(r) for r in rows]
+
+    def queued_jobs(self) -> list[tuple[str, str]]:
+        """``(job id, recording id)`` of the queued jobs, oldest first."""
+        rows = self._con().execute("SELECT id, recording_id FROM jobs WHERE status = 'queued' "
+                                   "ORDER BY created").fetchall()
+        return [(str(r[0]), str(r[1])) for r in rows]
 
     def recording_options(self, rec_id: str) -> dict[str, Any]:
         """The analysis options stored with a recording."""

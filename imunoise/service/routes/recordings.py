@@ -22,6 +22,7 @@ from imunoise.errors import ImunoiseError, InputError, UnsupportedFormatError
 from imunoise.recording import options
 from imunoise.service.deps import BodyTooLarge, executor_of, require_token, settings_of, store_of
 from imunoise.service.jobs import QueueFullError
+from imunoise.service.reads import ReadError, analysis_json, recording_json, result_path
 from imunoise.service.schemas import Created, RecordingInfo
 from imunoise.service.store import is_disk_full, new_id
 from imunoise.service.worker import save_validated
@@ -292,9 +293,13 @@ def list_recordings(request: Request) -> list[dict[str, Any]]:
 
 
 @router.get("/recordings/{rec_id}", response_model=RecordingInfo)
-async def get_recording(rec_id: str, request: Request) -> dict[str, Any]:
+async def get_recording(rec_id: str, request: Request) -> Response:
     """A recording's metadata and loader warnings."""
-    return _existing(request, rec_id)
+    try:  # (the stored JSON as it is: no model validation and no second serialisation)
+        doc = recording_json(store_of(request), rec_id)
+    except ReadError as err:
+        raise HTTPException(err.status, err.detail) from None
+    return Response(doc, media_type="application/json")
 
 
 @router.delete("/recordings/{rec_id}", status_code=204, dependencies=[Depends(require_token)])
@@ -326,20 +331,10 @@ def delete_recording(rec_id: str, request: Request) -> Response:
 
 
 def _result(request: Request, rec_id: str, filename: str) -> Path:
-    info = _existing(request, rec_id)
-    job = info["job"]
-    if job is None or job["status"] != "succeeded":
-        status = "missing" if job is None else job["status"]
-        detail = f"the analysis is {status}"
-        if job is not None and job["status"] == "running":
-            detail += f" ({100 * job['progress']:.0f} %)"
-        if job is not None and job["error"]:
-            detail += f": {job['error']}"
-        raise HTTPException(409, detail)
-    path = store_of(request).result_dir(rec_id) / filename
-    if not path.exists():
-        raise HTTPException(404, f"{filename} is not available for this recording")
-    return path
+    try:
+        return result_path(store_of(request), rec_id, filename)
+    except ReadError as err:
+        raise HTTPException(err.status, err.detail) from None
 
 
 @router.get("/recordings/{rec_id}/analysis")
@@ -349,8 +344,11 @@ async def get_analysis(rec_id: str, request: Request) -> Response:
     Served from the event loop (a small file read; no thread hops), which keeps p95 latency
     low under many concurrent clients.
     """
-    path = _result(request, rec_id, "analysis.json")
-    return Response(path.read_bytes(), media_type="application/json")
+    try:
+        doc = analysis_json(store_of(request), rec_id)  # the stored JSON as it is
+    except ReadError as err:
+        raise HTTPException(err.status, err.detail) from None
+    return Response(doc, media_type="application/json")
 
 
 @router.get("/recordings/{rec_id}/report")
