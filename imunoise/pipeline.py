@@ -167,21 +167,24 @@ def analyze(rec: Any, stats: Iterable[str] = ("oadev",), taus: str | int | Seque
     return Analysis(rec, aset, fs, tuple(chans))
 
 
-def kalibr_yaml(an: Analysis) -> str:
-    """Kalibr ``imu.yaml`` of an analysis (the gyro_* and accel_* channels).
+def kalibr_yaml(an: Analysis, *, rostopic: str = "/imu0", rate_hz: float | None = None) -> str:
+    """Kalibr ``imu.yaml`` of an analysis: :func:`imunoise.exports.kalibr_from_analysis` of its
+    JSON document, so every route gives the same file for a recording.
 
-    N and K come from the five-term fit; where the data do not resolve K (K = 0) its 1σ upper
-    bound ``K_std`` is written instead, so that a filter never gets a zero bias random walk.
+    N and K come from the five-term fit; where the data do not resolve K (K = 0) its upper
+    bound (:data:`~imunoise.exports.KALIBR_K_BOUND_SIGMAS` · K_std) is written, with a note,
+    so that Kalibr (which refuses 0) and a filter never get a zero bias random walk.
+
+    Raises
+    ------
+    imunoise.exports.ExportError
+        No gyro or no accel channel, or a figure nothing bounds.
     """
-    from imunoise.exports import SensorDensities, to_kalibr
+    import json
 
-    sens: dict[str, tuple[list[float], list[float]]] = {"gyro": ([], []), "accel": ([], [])}
-    for ch in an.channels:
-        if ch.kind in sens:
-            ft = ch.five_term
-            sens[ch.kind][0].append(ft.N)
-            sens[ch.kind][1].append(ft.K if ft.K > 0 else ft.K_std)
-    if not sens["gyro"][0] and not sens["accel"][0]:
-        raise InputError("kalibr: the recording has no gyro or accel channel")
-    return to_kalibr(SensorDensities(*sens["gyro"]), SensorDensities(*sens["accel"]),
-                     an.recording.rate_hz, source=f"imunoise analyze {an.recording.source}")
+    from imunoise.exports import kalibr_from_analysis
+
+    # through JSON, exactly as the stored analysis.json is read back by the other routes
+    doc = json.loads(json.dumps(an.to_dict(), allow_nan=False))
+    return kalibr_from_analysis(doc, rate_hz=rate_hz, rostopic=rostopic,
+                                label=an.recording.source).text

@@ -116,18 +116,24 @@ def read_toml(path: str, what: str) -> dict[str, Any]:
         raise ImunoiseError(f"{path}: not a valid TOML {what}: {exc}") from None
 
 
+def read_json(path: str) -> Any:
+    """A JSON document from a file; an error naming the file and line otherwise."""
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ImunoiseError(f"{path}: not a JSON document (line {exc.lineno}: "
+                            f"{exc.msg})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ImunoiseError(f"{path}: cannot read: {exc}") from None
+
+
 def model_from_args(args: argparse.Namespace) -> Any:
     from imunoise.specs import sources
 
     if args.datasheet:
         return sources.from_datasheet(args.datasheet)
     if args.analysis:
-        try:
-            doc = json.loads(Path(args.analysis).read_text(encoding="utf-8"))
-        except json.JSONDecodeError as exc:
-            raise ImunoiseError(f"{args.analysis}: not a JSON document (line {exc.lineno}: "
-                                f"{exc.msg})") from None
-        return sources.from_analysis(doc, label=args.analysis)
+        return sources.from_analysis(read_json(args.analysis), label=args.analysis)
     return sources.from_spec(read_toml(args.spec, "spec"), label=args.spec)
 
 

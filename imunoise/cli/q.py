@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from imunoise.cli._common import model_from_args
+from imunoise.cli._common import model_from_args, read_json
 from imunoise.errors import ImunoiseError
 
 __all__ = ["add_parser"]
@@ -29,13 +29,18 @@ def _cmd_q(args: argparse.Namespace) -> int:
     fmt = args.format
     if fmt == "npz" and not args.out:
         raise ImunoiseError("--format npz writes a binary file: give --out FILE.npz")
-    payload = exports.render_q(esm, fmt)
+    if args.imu_rate is not None and not (math.isfinite(args.imu_rate) and args.imu_rate > 0):
+        raise ImunoiseError(f"--imu-rate: the IMU's output rate must be a finite number of Hz "
+                            f"> 0, got {args.imu_rate}")
+    doc = read_json(args.analysis) if args.analysis else None
+    out = exports.render_q(esm, fmt, model=model, analysis=doc, imu_rate=args.imu_rate,
+                           rostopic=args.rostopic)
     if args.out:
-        Path(args.out).write_bytes(payload)
+        Path(args.out).write_bytes(out.payload)
         print(f"imunoise: wrote {args.out}", file=sys.stderr)
     else:
-        sys.stdout.write(payload.decode("utf-8"))
-    for w in dict.fromkeys(esm.warnings):  # unique, in order
+        sys.stdout.write(out.payload.decode("utf-8"))
+    for w in dict.fromkeys((*esm.warnings, *out.warnings)):  # unique, in order
         print(f"imunoise: note: {w}", file=sys.stderr)
     return 0
 
@@ -56,6 +61,11 @@ def add_parser(sub: Any) -> None:
     q.add_argument("--format", choices=("json", "yaml", "npz", "csv", "kalibr", "kfgins",
                                         "matlab"), default="json")
     q.add_argument("--out", help="output file (default stdout; required for npz)")
+    q.add_argument("--imu-rate", type=float, metavar="HZ",
+                   help="the IMU's output rate (Kalibr's update_rate; default: the analysed "
+                        "recording's rate, else 1/--dt with a note)")
+    q.add_argument("--rostopic", default="/imu0",
+                   help="the IMU topic written to the Kalibr file (default /imu0)")
     q.add_argument("--latitude", type=float, default=45.0,
                    help="latitude of the static nominal state, deg (default 45)")
     q.add_argument("--ignore-ramp", action="store_true",

@@ -111,6 +111,12 @@ class ProcessNoiseRequest(BaseModel):
     latitude: float = Field(default=45.0, gt=-90.0, lt=90.0, allow_inf_nan=False,
                             description="latitude of the static nominal state, deg "
                                         "(the navigation frame is singular at the poles)")
+    imu_rate: float | None = Field(default=None, gt=0.0, le=1e6, allow_inf_nan=False,
+                                   description="the IMU's output rate, Hz (Kalibr's "
+                                               "update_rate; default: the recording's rate, "
+                                               "else 1/dt with a note)")
+    rostopic: str = Field(default="/imu0", max_length=200,
+                          description="the IMU topic of the Kalibr file")
 
     @field_validator("spec")
     @classmethod

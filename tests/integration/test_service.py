@@ -38,6 +38,24 @@ def test_upload_analyze_report_kalibr_and_q(tmp_path: Path) -> None:
         assert "bench IMU" in rep.text or "static" in rep.text
         kal = c.get(f"/recordings/{ids['id']}/kalibr.yaml")
         assert kal.status_code == 200 and "gyroscope_noise_density" in kal.text
+        # one Kalibr document per recording, whatever the route (dt is not the IMU period)
+        qk = c.post("/process-noise", json={"recording": ids["id"], "dt": 0.02,
+                                            "format": "kalibr"})
+        assert qk.status_code == 200 and qk.text == kal.text, (qk.text, kal.text)
+        lib = analysis.kalibr_yaml(analysis.analyze(recording.load(example)))
+        assert qk.text == lib.replace("example_static.csv", "bench IMU")  # (the display name)
+        assert "update_rate: 100.0" in qk.text  # the IMU's rate, not 1/dt
+        qt = c.post("/process-noise", json={"recording": ids["id"], "dt": 0.02,
+                                            "format": "kalibr", "rostopic": "/imu/data",
+                                            "imu_rate": 400})
+        assert 'rostopic: "/imu/data"' in qt.text and "update_rate: 400.0" in qt.text
+        bad = c.post("/process-noise", json={"recording": ids["id"], "dt": 0.02,
+                                             "format": "kalibr", "rostopic": "imu 0"})
+        assert bad.status_code == 422 and "rostopic" in bad.json()["detail"]
+        kf = c.post("/process-noise", json={"datasheet": "adis16470", "dt": 0.01,
+                                            "format": "kfgins"})
+        assert kf.status_code == 200 and "asstd: [" in kf.text
+        assert "asstd" in kf.headers["x-imunoise-notes"]  # the stated default, said so
         q1 = c.post("/process-noise", json={"datasheet": "adis16470", "dt": 0.01})
         assert q1.status_code == 200, q1.text
         assert q1.json()["sensors"]["gyro"]["N"] == pytest.approx(0.34 * np.pi / 180 / 60)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import re
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, Depends, HTTPException, Request
@@ -25,14 +27,22 @@ _ID = re.compile(r"^[0-9a-f]{32}$")
 _MATRICES = ("F", "G", "Qc", "Phi", "Qd", "P0")
 
 
-def _model(req: ProcessNoiseRequest, request: Request) -> NoiseModel:
+@dataclass(frozen=True)
+class _Source:
+    """The request's noise model and, for a recording, its analysis document."""
+
+    model: NoiseModel
+    analysis: dict[str, Any] | None = None
+
+
+def _model(req: ProcessNoiseRequest, request: Request) -> _Source:
     given = [k for k in ("datasheet", "recording", "spec") if getattr(req, k) is not None]
     if len(given) != 1:
         raise HTTPException(422, "give exactly one noise source: datasheet, recording or spec")
     if req.datasheet is not None:
         if req.datasheet.lower() not in datasheet.names():
             raise HTTPException(404, f"no bundled datasheet {req.datasheet!r}")
-        return sources.from_datasheet(req.datasheet)
+        return _Source(sources.from_datasheet(req.datasheet))
     if req.recording is not None:
         store = store_of(request)
         info = store.get_recording(req.recording) if _ID.match(req.recording) else None
@@ -45,10 +55,10 @@ def _model(req: ProcessNoiseRequest, request: Request) -> NoiseModel:
         path = store.result_dir(req.recording) / "analysis.json"
         if not path.exists():  # deleted meanwhile
             raise HTTPException(404, f"no analysis for recording {req.recording!r}")
-        return sources.from_analysis(json.loads(path.read_text(encoding="utf-8")),
-                                     label=f"recording {req.recording}")
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        return _Source(sources.from_analysis(doc, label=f"recording {req.recording}"), doc)
     assert req.spec is not None
-    return sources.from_spec(req.spec, label="spec")
+    return _Source(sources.from_spec(req.spec, label="spec"))
 
 
 def _source(req: ProcessNoiseRequest) -> str:
@@ -57,7 +67,7 @@ def _source(req: ProcessNoiseRequest) -> str:
     return "recording" if req.recording is not None else "spec"
 
 
-def _compute(model: NoiseModel, req: ProcessNoiseRequest) -> bytes:
+def _compute(source: _Source, req: ProcessNoiseRequest) -> exports.Rendered:
     """Build and render the model; figures too large for double precision give a 422.
 
     Values such as '1e308 deg/sqrt(h)' pass the library's checks but overflow when squared
@@ -67,13 +77,15 @@ def _compute(model: NoiseModel, req: ProcessNoiseRequest) -> bytes:
     try:
         with np.errstate(all="ignore"):
             esm: ErrorStateModel = process_noise.build(
-                model, req.layout, req.dt, process_noise.Nominal(latitude=req.latitude * DEG))
+                source.model, req.layout, req.dt,
+                process_noise.Nominal(latitude=req.latitude * DEG))
         bad = [m for m in _MATRICES if not np.all(np.isfinite(np.asarray(getattr(esm, m))))]
         if bad:
             raise HTTPException(422, f"{what}: the noise figures give non-finite values in "
                                      f"{', '.join(bad)} at dt = {req.dt:g} s; a figure is out "
                                      f"of floating-point range")
-        return exports.render_q(esm, req.format)
+        return exports.render_q(esm, req.format, model=source.model, analysis=source.analysis,
+                                imu_rate=req.imu_rate, rostopic=req.rostopic)
     except ImunoiseError as exc:
         raise HTTPException(422, str(exc)) from None
     except (ArithmeticError, ValueError) as exc:  # overflow; a NaN refused by the JSON writer
@@ -86,8 +98,11 @@ def _compute(model: NoiseModel, req: ProcessNoiseRequest) -> bytes:
 async def post_process_noise(req: ProcessNoiseRequest, request: Request) -> Response:
     """F, G, Qc, Φ, Qd, P0 and the per-sensor discrete values, as ``imunoise q`` prints them."""
     try:
-        model = _model(req, request)
+        source = _model(req, request)
     except ImunoiseError as exc:
         raise HTTPException(422, str(exc)) from None
-    body = await run_in_threadpool(_compute, model, req)
-    return Response(body, media_type=exports.Q_FORMATS[req.format])
+    out = await run_in_threadpool(_compute, source, req)
+    # what the target format made the writer assume (also comments in a Kalibr/KF-GINS file)
+    headers = {"X-Imunoise-Notes": "; ".join(out.warnings).encode("ascii", "replace")
+               .decode("ascii")[:2000]} if out.warnings else None
+    return Response(out.payload, media_type=out.media_type, headers=headers)

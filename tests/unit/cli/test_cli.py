@@ -114,7 +114,7 @@ def test_analyze_writes_json_kalibr_and_report(tmp_path: Path,
     assert ch["unit"] == "m/s^2" and "oadev" in ch["stats"] and "noise" in ch
     np.testing.assert_allclose(ch["noise"]["N"] * 60.0, 0.05, rtol=0.1)  # VRW 0.05 m/s/sqrt(h)
     text = yaml.read_text()
-    assert "accelerometer_noise_density:" in text and "rostopic: /imu0" in text
+    assert "accelerometer_noise_density:" in text and 'rostopic: "/imu0"' in text
     assert rep.read_text().startswith("<!DOCTYPE html>")
 
 

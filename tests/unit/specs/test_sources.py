@@ -83,13 +83,19 @@ def test_formats(tmp_path: Path) -> None:
     np.testing.assert_allclose(back["Phi"], doc["Phi"], rtol=1e-15)
     assert back["sensors"]["gyro"]["N"] == doc["sensors"]["gyro"]["N"]
     assert back["sensors"]["accel"]["scale_factor"] is None
-    kal = yaml.safe_load(exports.q_kalibr(esm))
+    model = sources.from_spec(SPEC)
+    out = exports.render_q(esm, "kalibr", model=model)
+    kal = yaml.safe_load(out.payload)
     assert kal["gyroscope_noise_density"] == pytest.approx(0.15 * DEG / 60.0, rel=1e-6)
-    assert kal["update_rate"] == pytest.approx(100.0, rel=1e-12)
-    kf = yaml.safe_load(exports.kfgins(esm))["imunoise"]
-    assert kf["arw"] == pytest.approx(0.15, rel=1e-12) and kf["vrw"] == pytest.approx(0.012)
-    assert kf["gsstd"] == pytest.approx(300.0, rel=1e-12)  # ppm
-    assert "asstd" not in kf  # no accel scale-factor figure: not invented
+    assert kal["update_rate"] == pytest.approx(100.0, rel=1e-12)  # 1/dt, and said so:
+    assert any("1/dt" in w for w in out.warnings)
+    kf = yaml.safe_load(exports.kfgins(esm).text)["imunoise"]  # (KF-GINS rules: test_exports)
+    assert kf["arw"] == pytest.approx([0.15] * 3, rel=1e-6)
+    assert kf["vrw"] == pytest.approx([0.012] * 3, rel=1e-6)
+    assert kf["gsstd"] == pytest.approx([300.0] * 3, rel=1e-12)  # ppm
+    # no accel scale-factor figure: the stated default, and a warning saying so
+    assert kf["asstd"] == [exports.KFGINS_DEFAULT_SCALE_PPM] * 3
+    assert any(w.startswith("asstd:") for w in exports.kfgins(esm).warnings)
     csv = exports.q_csv(esm)
     assert "# Qd 27x27" in csv or f"# Qd {len(esm.states)}x{len(esm.states)}" in csv
     arrays = exports.q_arrays(esm)

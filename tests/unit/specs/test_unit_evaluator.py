@@ -1,6 +1,6 @@
 """imunoise.specs.units without pint: the unit evaluator cross-checked against pint, bit for bit.
 
-The evaluator (``units._evaluate`` over ``units._UNITS``, derived from
+The evaluator (``unit_eval.evaluate`` over ``unit_eval.UNITS``, derived from
 ``unit_tables._DEFINITIONS``) must give exactly what pint gives over a registry of the same
 definitions: the same SI factor to the last bit and the same (angle, length, time) exponents, for
 every unit name it knows and for every expression the parser writes for the spellings of the
@@ -20,7 +20,7 @@ from typing import Any
 
 import pytest
 
-from imunoise.specs import datasheet, unit_tables, units
+from imunoise.specs import datasheet, unit_eval, unit_tables, units
 from imunoise.specs.units import KINDS, UNIT_SPELLINGS, UnitError
 
 DATASHEETS = sorted((Path(__file__).resolve().parents[3] / "datasheets").glob("*.toml"))
@@ -80,7 +80,7 @@ def _mismatches(reg: Any, exprs: Iterable[str]) -> list[str]:
     """Expressions where the evaluator and pint differ (factor bits or exponents)."""
     bad = []
     for expr in dict.fromkeys(exprs):
-        got, want = units._evaluate(expr), _pint(reg, expr)
+        got, want = unit_eval.evaluate(expr), _pint(reg, expr)
         if got[0].hex() != want[0].hex() or got[1] != want[1]:
             bad.append(f"{expr!r}: evaluator {got[0]!r} {got[1]}, pint {want[0]!r} {want[1]}")
     return bad
@@ -109,9 +109,9 @@ def _datasheet_exprs(monkeypatch: pytest.MonkeyPatch) -> list[str]:
 
 def test_the_table_holds_pints_definitions(reg: Any) -> None:
     """Scale and reference of every unit, prefixed ones included, are pint's (value and type)."""
-    assert len(units._UNITS) == 7 * len([ln for ln in unit_tables._DEFINITIONS
+    assert len(unit_eval.UNITS) == 7 * len([ln for ln in unit_tables._DEFINITIONS
                                          if not ln.split("=")[0].strip().endswith("-")])
-    for name, unit in units._UNITS.items():
+    for name, unit in unit_eval.UNITS.items():
         assert reg.get_name(name) == name
         pdef = reg._units[name]
         if unit.scale is None:
@@ -126,7 +126,7 @@ def test_the_table_holds_pints_definitions(reg: Any) -> None:
 
 def test_every_accepted_name_is_one_pint_name(reg: Any) -> None:
     """pint reads each name the evaluator accepts as that unit, without ambiguity."""
-    for name, key in units._UNIT_NAMES.items():
+    for name, key in unit_eval.UNIT_NAMES.items():
         assert len(reg.parse_unit_name(name)) == 1, name
         assert reg.get_name(name) == key, name
 
@@ -137,7 +137,7 @@ def test_prefixes_and_names_are_all_there() -> None:
     assert prefixes == {"nano", "micro", "milli", "centi", "kilo", "mega"}
     assert prefixes == set(unit_tables._PREFIX_NAMES.values())
     names = plain - {p + "-" for p in prefixes}
-    assert set(units._UNITS) == names | {p + n for p in prefixes for n in names}
+    assert set(unit_eval.UNITS) == names | {p + n for p in prefixes for n in names}
     assert {row[0] for row in unit_tables._BASE_TABLE} <= names
 
 
@@ -146,7 +146,7 @@ def test_prefixes_and_names_are_all_there() -> None:
 
 def test_every_unit_name_matches_pint(reg: Any) -> None:
     """Every name, alias and prefixed name, alone and as the parser combines them."""
-    names = list(units._UNIT_NAMES)
+    names = list(unit_eval.UNIT_NAMES)
     exprs = names + [f"({n}) ** 0.5" for n in names] + [f"(1) / ({n})" for n in names] + [
         f"({n}) ** -1.5" for n in names] + [f"({n}) ** 2" for n in names]
     assert _mismatches(reg, exprs) == []
@@ -187,10 +187,10 @@ def test_bundled_datasheet_units_match_pint(reg: Any, monkeypatch: pytest.Monkey
 
 def test_evaluate_is_what_parse_uses() -> None:
     q = units.parse("0.15 °/√hr", "arw")
-    factor, dims = units._evaluate(q.pint_unit)
+    factor, dims = unit_eval.evaluate(q.pint_unit)
     assert q.value_si == 0.15 * factor and dims == (1.0, 0.0, -0.5)
     assert units.read_unit("mrad/s") == units.UnitReading(
-        units._evaluate("(milliradian) / (second)")[0], (1.0, 0.0, -1.0),
+        unit_eval.evaluate("(milliradian) / (second)")[0], (1.0, 0.0, -1.0),
         "an angular rate (rad·s^-1)")
 
 
@@ -225,12 +225,12 @@ def test_evaluate_is_what_parse_uses() -> None:
     ("-" * 10_000 + "second", None),  # fine: no recursion, negative magnitude
 ])
 def test_bad_expressions_raise_unit_error(expr: str, says: str | None) -> None:
-    units._evaluate.cache_clear()
+    unit_eval.evaluate.cache_clear()
     if says is None:
-        assert units._evaluate(expr) == (1.0, (0.0, 0.0, 1.0))
+        assert unit_eval.evaluate(expr) == (1.0, (0.0, 0.0, 1.0))
         return
     with pytest.raises(UnitError) as err:
-        units._evaluate(expr)
+        unit_eval.evaluate(expr)
     shown = repr(expr) if len(expr) <= 200 else f"{expr[:160]!r}... ({len(expr)} characters)"
     assert str(err.value).startswith(f"cannot evaluate the unit expression {shown}: ")
     assert len(str(err.value)) < 400
@@ -250,12 +250,12 @@ def test_evaluation_is_linear_time() -> None:
     n = 50_000
     expr = " * ".join(["(degree) / (second)"] * n)
     t0 = time.perf_counter()
-    factor, dims = units._evaluate.__wrapped__(expr)
+    factor, dims = unit_eval.evaluate.__wrapped__(expr)
     elapsed = time.perf_counter() - t0
     assert dims == (n, 0.0, -n) and factor == 0.0  # (π/180)**50000 underflows, as in pint
     assert elapsed < 10.0
     with pytest.raises(UnitError, match=r"\(200001 characters\): Exceeds the limit"):
-        units._evaluate.__wrapped__("1" * 100_000 + " " + "9" * 100_000)  # as int() refuses it
+        unit_eval.evaluate.__wrapped__("1" * 100_000 + " " + "9" * 100_000)  # as int() refuses it
 
 
 @pytest.mark.parametrize(("text", "kind", "says"), [
