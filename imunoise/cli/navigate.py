@@ -1,8 +1,9 @@
 """The ``imunoise navigate`` command: run the navigation filter over IMU/GNSS/wheel files.
 
-``imunoise navigate --imu imu.csv --gnss gnss.csv [--wheels wheels.csv]
-(--datasheet NAME | --analysis JSON | --spec TOML) [--config nav.toml] [--drive-json
-drive.json] [--layout ins15|ins21] --out traj.csv [--truth truth.csv] [--smooth] [--json]
+``imunoise navigate --imu imu.csv --gnss gnss.csv [--gnss-format auto|csv|rtklib|nmea|ubx]
+[--gnss-time-base gps_sow|gps] [--gnss-sigma H V] [--wheels wheels.csv] (--datasheet NAME |
+--analysis JSON | --spec TOML) [--config nav.toml] [--drive-json drive.json]
+[--layout ins15|ins21] --out traj.csv [--truth truth.csv] [--smooth] [--json]
 [--allow-inconsistent]``
 
 An adapter only: read the files (:mod:`imunoise.nav.io`; the IMU file block by block), build
@@ -92,7 +93,7 @@ def navigate(args: argparse.Namespace) -> int:
     cfg, initial, mounting, heights = _config(args)
     if getattr(args, "smooth", False):
         cfg = dataclasses.replace(cfg, smooth=True)
-    gnss = apply_gnss_offset(io.read_gnss(args.gnss, heights=heights), mounting)
+    gnss = apply_gnss_offset(_read_gnss(io, args, heights), mounting)
     assert gnss is not None  # a file was read
     wheels = io.read_wheels(args.wheels) if args.wheels else None
     truth = io.read_truth(args.truth, heights=heights) if args.truth else None
@@ -166,6 +167,29 @@ def navigate(args: argparse.Namespace) -> int:
         if not allow:
             return EXIT_INCONSISTENT
     return 0
+
+
+def _read_gnss(io: Any, args: argparse.Namespace, heights: Any) -> Any:
+    """The GNSS file in the format and time base asked for (``--gnss-format``,
+    ``--gnss-time-base``, ``--gnss-sigma``); skipped receiver records are printed as
+    ``imunoise: warning: ...`` lines."""
+    import warnings
+
+    from imunoise.nav.gnss_formats import GnssFormatWarning
+
+    sigma = getattr(args, "gnss_sigma", None)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GnssFormatWarning)
+        gnss = io.read_gnss(args.gnss, heights=heights,
+                            fmt=getattr(args, "gnss_format", None) or "auto",
+                            time_base=getattr(args, "gnss_time_base", None),
+                            default_sigma=None if sigma is None else tuple(sigma))
+    for w in caught:
+        if issubclass(w.category, GnssFormatWarning):
+            print(f"imunoise: warning: {w.message}", file=sys.stderr)
+        else:  # pragma: no cover - other warnings keep their normal route
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    return gnss
 
 
 def _ahead(it: Any, depth: int = 1) -> Any:
@@ -308,8 +332,20 @@ def add_parser(sub: Any) -> None:
                     "with --truth).")
     p.add_argument("--imu", required=True, help="IMU file: time [s], gyro_x..z, accel_x..z "
                                                 "(or dtheta_x..z, dv_x..z) with units")
-    p.add_argument("--gnss", required=True, help="GNSS file: time, lat, lon, h, sigma_e/n/u "
-                                                 "(+ optional v_e/n/u, sigma_ve/vn/vu)")
+    p.add_argument("--gnss", required=True, help="GNSS file: imunoise CSV (time, lat, lon, h, "
+                                                 "sigma_e/n/u, optional v_e/n/u, "
+                                                 "sigma_ve/vn/vu), RTKLIB .pos, NMEA or UBX")
+    p.add_argument("--gnss-format", choices=("auto", "csv", "rtklib", "nmea", "ubx"),
+                   default="auto",
+                   help="format of --gnss (default auto: by content: UBX sync bytes, an RTKLIB "
+                        "'%%' header, NMEA '$G' sentences, else the imunoise CSV)")
+    p.add_argument("--gnss-time-base", choices=("gps_sow", "gps"),
+                   help="time base of the IMU file, for RTKLIB/NMEA/UBX GNSS files: gps_sow "
+                        "(default: GPS seconds of week, continued across a week rollover) or "
+                        "gps (seconds since 1980-01-06); UTC stamps get the leap seconds")
+    p.add_argument("--gnss-sigma", nargs=2, type=float, metavar=("H", "V"),
+                   help="NMEA only: 1-sigma (m) of the horizontal axes and of the height for "
+                        "fixes without a GST sentence (HDOP is not turned into a sigma)")
     p.add_argument("--wheels", help="wheel-speed file: time, v_fl/v_fr/v_bl/v_br (any subset), "
                                     "optional steer")
     src = p.add_mutually_exclusive_group(required=True)

@@ -36,7 +36,9 @@ not increase, an impossible value.
     ``quality`` (also ``Q`` as RTKLIB writes it, or ``fix_quality``), unit ``[1]`` or none:
     integer codes 0 … 7 (RTKLIB ``Q``: 1 fix, 2 float, 3 SBAS, 4 DGPS, 5 single, 6 PPP; 0
     unknown, 7 dead reckoning; :data:`imunoise.nav.inputs.GNSS_QUALITY`), which select the
-    σ floors ``NavConfig.gnss_sigma_floor_m``.
+    σ floors ``NavConfig.gnss_sigma_floor_m``. Receiver solution files (RTKLIB ``.pos``, NMEA
+    0183, u-blox UBX NAV-PVT) are read by :mod:`imunoise.nav.gnss_formats` through the same
+    :func:`read_gnss` (``fmt``, ``time_base``).
 ``wheels.csv`` (:func:`read_wheels`)
     ``time [s]`` and any non-empty subset of ``v_fl, v_fr, v_bl, v_br [m/s]`` (wheel-centre
     speeds along the rolling direction, mean over (t_{j−1}, t_j]), optional ``steer [rad]``
@@ -73,7 +75,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -236,17 +238,35 @@ def _positive(t: Table, names: tuple[str, ...]) -> None:
             raise t.fail(int(bad[0]), n, f"a 1-sigma must be > 0, got {float(v[bad[0]]):g}")
 
 
-def read_gnss(path: str | os.PathLike[str], *, heights: Heights | None = None) -> Any:
+def read_gnss(path: str | os.PathLike[str], *, heights: Heights | None = None,
+              fmt: str = "auto", time_base: str | None = None,
+              default_sigma: Sequence[float] | None = None) -> Any:
     """Read a GNSS fix file (see the module docstring) into a
     :class:`~imunoise.nav.filter.ekf.GnssInput`.
+
+    Besides imunoise's CSV this reads receiver solution files (:mod:`imunoise.nav.gnss_formats`:
+    RTKLIB ``.pos``, NMEA 0183 GGA/GST/RMC/VTG/ZDA, u-blox UBX NAV-PVT), found by content or
+    named by ``fmt``; their skipped records are issued as
+    :class:`~imunoise.nav.gnss_formats.GnssFormatWarning`.
 
     Parameters
     ----------
     path : path
-        ``gnss.csv`` (or ``.csv.gz``).
+        ``gnss.csv`` (or ``.csv.gz``), or a receiver file (optionally gzip-compressed).
     heights : Heights, optional
         ``heights.gnss == "msl"``: the file's ``h`` is above mean sea level; it is converted to
-        ellipsoidal, ``h = H + N(lat, lon)`` with ``heights.geoid``.
+        ellipsoidal, ``h = H + N(lat, lon)`` with ``heights.geoid`` (RTKLIB: for ``geodetic``
+        heights or a file without a height legend; NMEA: for GGA fixes without a geoid
+        separation; UBX: not used, NAV-PVT carries the ellipsoidal height).
+    fmt : {"auto", "csv", "rtklib", "nmea", "ubx"}
+        ``"auto"`` (default): :func:`~imunoise.nav.gnss_formats.detect_format` (UBX sync bytes,
+        a leading ``%`` RTKLIB header, ``$G...`` NMEA sentences, else the CSV).
+    time_base : {"gps_sow", "gps"}, optional
+        Receiver files only (default ``"gps_sow"``, GPS seconds of week continued across week
+        rollovers; ``"gps"``: seconds since 1980-01-06): the time base of the IMU file. The CSV
+        is already on that base; giving ``time_base`` for it is an error.
+    default_sigma : (horizontal, vertical), m, optional
+        NMEA only: the 1σ of fixes without a GST sentence.
 
     Returns
     -------
@@ -260,10 +280,34 @@ def read_gnss(path: str | os.PathLike[str], *, heights: Heights | None = None) -
     NavFileError
         See the module docstring; also |lat| > 90°, a 1-σ ≤ 0, an incomplete velocity
         group (some of ``v_e, v_n, v_u, sigma_ve, sigma_vn, sigma_vu`` but not all), and a
-        quality that is not an integer in 0 … 7.
+        quality that is not an integer in 0 … 7; for receiver files see
+        :mod:`imunoise.nav.gnss_formats`.
+    InputError
+        An unknown ``fmt`` or ``time_base``; ``time_base`` or ``default_sigma`` given for a
+        format that does not use them.
     """
+    from imunoise.nav import gnss_formats as gf
     from imunoise.nav.filter.ekf import GnssInput
 
+    if fmt not in gf.FORMATS:
+        raise InputError(f"fmt: expected one of {', '.join(map(repr, gf.FORMATS))}, got {fmt!r}")
+    if time_base is not None and time_base not in gf.TIME_BASES:
+        raise InputError(f"time_base: expected one of {', '.join(map(repr, gf.TIME_BASES))}, "
+                         f"got {time_base!r}")
+    kind = gf.detect_format(path) if fmt == "auto" else fmt
+    if kind != "csv":
+        if default_sigma is not None and kind != "nmea":
+            raise InputError(f"default_sigma: only NMEA files use it (fixes without GST); "
+                             f"{Path(os.fspath(path)).name} is a {kind} file")
+        return gf.read_receiver_file(path, kind, time_base=time_base or "gps_sow",
+                                     heights=heights, default_sigma=default_sigma).gnss
+    if time_base is not None:
+        raise InputError(f"time_base: {Path(os.fspath(path)).name} is an imunoise CSV, whose "
+                         "times are already on the IMU file's time base; time_base applies to "
+                         "RTKLIB, NMEA and UBX files")
+    if default_sigma is not None:
+        raise InputError(f"default_sigma: only NMEA files use it (fixes without GST); "
+                         f"{Path(os.fspath(path)).name} is an imunoise CSV")
     cols = [*_GNSS_POS, *(Column(n, "speed", required=False) for n in _GNSS_VEL),
             Column("quality", "count", required=False, aliases=("q", "fix_quality"))]
     t = read_table(path, cols)
