@@ -29,8 +29,9 @@ def add_loader_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--rate", type=float, help="sample rate, Hz (default: from the time column)")
     g.add_argument("--time-column", help="time column name or index (default: auto-detect)")
     g.add_argument("--time-unit", choices=TIME_UNITS,
-                   help="unit of the time column (integer ms/us/ns timestamps) when the header "
-                        "gives none, default s; must agree with the header's unit")
+                   help="unit of the time column when the header gives none (default s; "
+                        "integer stamps: inferred from their magnitude and spacing, with a "
+                        "warning); must agree with the header's unit")
     g.add_argument("--columns", help="channels to use, NAME,NAME,.. or indices "
                                      "(default: every non-time column)")
     g.add_argument("--gyro-unit", help="unit of every gyro channel without one in the header: "
@@ -45,6 +46,8 @@ def add_loader_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--gaps", choices=("refuse", "split", "fill"), default="refuse",
                    help="what to do with dropped samples: refuse (default), split into "
                         "gap-free segments, or fill by interpolation")
+    g.add_argument("--topic", help="ROS bags: the sensor_msgs/msg/Imu topic to read (needed "
+                                   "when the bag has several)")
 
 
 def load_from_args(args: argparse.Namespace) -> Any:
@@ -63,7 +66,7 @@ def load_from_args(args: argparse.Namespace) -> Any:
             columns=columns, gyro_unit=args.gyro_unit, accel_unit=args.accel_unit,
             units=parse_pairs(args.units, "--units") or None,
             kinds=parse_pairs(args.kinds, "--kinds") or None,
-            gaps=args.gaps,
+            gaps=args.gaps, topic=getattr(args, "topic", None) or None,
         )
 
 

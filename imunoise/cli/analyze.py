@@ -92,7 +92,8 @@ def add_parser(sub: Any) -> None:
                        description="Load, compute the Allan family and fit the noise terms of "
                                    "every channel.")
     z.add_argument("recording", nargs="?",
-                   help="recording file (CSV/TSV/text, .npy, .npz; default: bundled example)")
+                   help="recording file (CSV/TSV/text, .npy, .npz, or a ROS bag: .bag, .mcap, "
+                        ".db3 or a ROS2 bag directory, see --topic; default: bundled example)")
     add_loader_options(z)
     add_stat_options(z, "oadev")
     z.add_argument("--fit-stat", default="oadev", choices=("oadev", "adev", "totdev"),

@@ -1,8 +1,9 @@
 """Characterization: loading and checking static IMU recordings (the file edge).
 
 :func:`load` and :func:`from_array` return a checked :class:`Recording` in SI units. The
-readers live in :mod:`.text` (delimited text, gzip) and :mod:`.arrays` (``.npy``/``.npz``),
-the strict ``.npy`` header parser in :mod:`.npyformat`, the read budgets
+readers live in :mod:`.text` (delimited text, gzip), :mod:`.arrays` (``.npy``/``.npz``) and
+:mod:`.rosbag` (ROS1/ROS2 bags: ``sensor_msgs/msg/Imu`` topics, :func:`list_topics`), the strict
+``.npy`` header parser in :mod:`.npyformat`, the read budgets
 (:class:`ReadLimits`, ``load(..., limits=...)``) in :mod:`.limits`, the checks in
 :mod:`.checks`, the channel units in :mod:`.units` (over the datasheet unit table of
 :mod:`imunoise.specs.units`), and the parsers of option text (``NAME=VALUE,..``, column lists)

@@ -15,6 +15,14 @@ Accepted formats
 * ``.npz``: one 2-D (or 1-D) array under any key, optionally with a ``names`` and a ``units``
   1-D string array of one entry per column; or several equal-length 1-D arrays, used as columns
   in file order and named by their keys. Files are read with ``allow_pickle=False``.
+* ROS bags (:mod:`imunoise.recording.rosbag`): a ROS1 ``.bag`` (starts with ``#ROSBAG V2.0``),
+  a ROS2 bag directory (``metadata.yaml`` + ``.db3``/``.mcap``), or one ``.mcap`` (magic
+  ``\\x89MCAP0\\r\\n``) or sqlite3 ``.db3`` file, recognised by content. One
+  ``sensor_msgs/msg/Imu`` topic (``topic=``; needed when there are several) gives the channels
+  ``gyro_x, gyro_y, gyro_z`` [rad/s] (``angular_velocity``) and ``accel_x, accel_y, accel_z``
+  [m/s²] (``linear_acceleration``), timed by ``header.stamp`` as exact integer nanoseconds
+  (the receive time, with a warning, when every stamp is zero). ``columns`` selects among the
+  six; the unit, kind and time-column options do not apply to a bag and are refused.
 
 Header fields carry units in brackets or parentheses (``gyro_x [deg/s]``, ``ax (m/s^2)``) or as a
 known unit suffix after the last underscore (``wx_dps``, ``time_ns``, ``acc_x_mg``); the bare
@@ -38,8 +46,12 @@ units, the file and the option, never silently ignored or applied. A gyro or acc
 without a unit is an error (no silent rad/s vs deg/s guess); gyro units are any angular rate and
 accel units any acceleration the datasheet unit table reads (``mrad/s``, ``mGal`` ...; see
 :mod:`imunoise.recording.units`). An ``"other"`` channel keeps its values and its unit string
-(``"1"`` when none). Time: the same order, then ``time_unit`` (s when none), which is one of
-s, ms, us, ns; integer ms/us/ns timestamps are kept exact (int64) before scaling.
+(``"1"`` when none). Time: the same order, then ``time_unit``, which is one of s, ms, us, ns;
+integer ms/us/ns timestamps are kept exact (int64) before scaling. A time column without any
+unit is read as s, unless it holds only integers: then the unit is inferred from the stamps
+(see :func:`integer_time_unit`: Unix-epoch magnitude, else the one unit whose median interval
+gives 1 Hz to 100 kHz) with a warning naming the choice, and ambiguous or implausible integer
+stamps are an error asking for ``time_unit``.
 
 Read budgets: every reader stays within a :class:`~imunoise.recording.limits.ReadLimits`
 (``limits=``; generous defaults, :data:`~imunoise.recording.limits.DEFAULT_LIMITS`, for the
@@ -73,10 +85,17 @@ from typing import Any
 
 import numpy as np
 
-from imunoise.errors import InputError, InsufficientDataError, RecordingError
+from imunoise.errors import (
+    InputError,
+    InsufficientDataError,
+    RecordingError,
+    UnsupportedFormatError,
+)
 from imunoise.recording import checks as _checks
+from imunoise.recording import rosbag as _rosbag
 from imunoise.recording import text as _textio
 from imunoise.recording.limits import DEFAULT_LIMITS, ReadLimits
+from imunoise.recording.rosbag import TopicInfo, list_topics
 from imunoise.recording.units import (
     ACCEL_UNITS,
     GYRO_UNITS,
@@ -90,8 +109,9 @@ from imunoise.recording.units import (
 )
 
 __all__ = ["ACCEL_UNITS", "DEFAULT_LIMITS", "GAP_FACTOR", "GYRO_UNITS", "KINDS", "SI_UNITS",
-           "TIME_UNITS", "ReadLimits", "Recording", "RecordingWarning", "example_path",
-           "from_array", "infer_kind", "load", "parse_unit"]
+           "TIME_UNITS", "ReadLimits", "Recording", "RecordingWarning", "TopicInfo",
+           "example_path", "from_array", "infer_kind", "integer_time_unit", "list_topics",
+           "load", "parse_unit"]
 
 #: An interval longer than GAP_FACTOR x the median interval is a gap (dropped samples).
 GAP_FACTOR: float = 1.5
@@ -100,6 +120,13 @@ _GYRO_RE = re.compile(r"(?:^|_)(?:(?:gyro|gyr|gyros|gyroscope|omega|angular_velo
                       rf"|ang_vel|angvel)(?:{_AXIS})?|(?:g|w|rate){_AXIS})$")
 _ACCEL_RE = re.compile(r"(?:^|_)(?:(?:accel|acc|accelerometer|acceleration|linear_acceleration"
                        rf"|lin_acc|specific_force)(?:{_AXIS})?|(?:a|f){_AXIS})$")
+#: Plausible IMU sample rates for inferring the unit of integer stamps, Hz: [low, high).
+STAMP_RATE_RANGE: tuple[float, float] = (1.0, 1e5)
+#: Unix time of 2000-01-01 and 2100-01-01 UTC, s: integer stamps of this magnitude in some unit
+#: are taken as Unix time in that unit.
+_EPOCH_RANGE_S: tuple[float, float] = (946_684_800.0, 4_102_444_800.0)
+_TICKS: tuple[tuple[str, int], ...] = (("s", 1), ("ms", 10**3), ("us", 10**6), ("ns", 10**9))
+_UNIT_WORDS = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "ns": "nanoseconds"}
 _TIME_RE = re.compile(r"(?:^|_)(?:t|time|times|timestamp|timestamps|time_stamp|stamp|sec|secs"
                       r"|seconds|elapsed)(?:_(?:s|ms|us|ns))?$")
 
@@ -221,21 +248,24 @@ def load(path: str | os.PathLike[str], *, rate: float | None = None,
          columns: Sequence[str | int] | None = None, gyro_unit: str | None = None,
          accel_unit: str | None = None, units: Mapping[str, str] | None = None,
          kinds: Mapping[str, str] | None = None, gaps: str = "refuse",
-         min_samples: int = 16, limits: ReadLimits | None = None) -> Recording:
+         min_samples: int = 16, limits: ReadLimits | None = None,
+         topic: str | None = None) -> Recording:
     """Load a static IMU recording, convert it to SI and validate it.
 
     Parameters
     ----------
     path : str or PathLike
-        Text (CSV/TSV/whitespace, optionally ``.gz``), ``.npy`` or ``.npz`` (see module doc).
+        Text (CSV/TSV/whitespace, optionally ``.gz``), ``.npy``, ``.npz``, or a ROS bag (ROS1
+        ``.bag``, ROS2 bag directory, ``.mcap``, ``.db3``; see module doc).
     rate : float, optional
         Sample rate, Hz. Default: 1 / median interval of the time column. When both are present
         and disagree by more than 1 %, ``rate`` is used and a warning is issued.
     time_column : str or int, optional
         Time column name or 0-based index. Default: the first column with a time-like name.
     time_unit : {"s", "ms", "us", "ns"}, optional
-        Unit of the time column when neither ``units`` nor the header gives one (default s);
-        given and disagreeing with the header's unit, an error.
+        Unit of the time column when neither ``units`` nor the header gives one (default s, or
+        inferred for integer stamps: see :func:`integer_time_unit`); given and disagreeing
+        with the header's unit, an error.
     columns : sequence of str or int, optional
         Channels to load, by name or 0-based file column index. Default: all but the time column.
     gyro_unit, accel_unit : str, optional
@@ -257,6 +287,11 @@ def load(path: str | os.PathLike[str], *, rate: float | None = None,
         Read budgets (decompressed bytes, rows, columns, line/token/field lengths, blank runs,
         header size), enforced while the file is streamed; default
         :data:`~imunoise.recording.limits.DEFAULT_LIMITS` (generous, for the command line).
+        For a bag: ``max_bytes`` and ``max_rows`` (messages), checked against the bag's
+        declared sizes before reading and counted while reading.
+    topic : str, optional
+        ROS bags only: the ``sensor_msgs/msg/Imu`` topic to read; needed when the bag has
+        several (the error lists them with their message counts).
 
     Returns
     -------
@@ -267,8 +302,10 @@ def load(path: str | os.PathLike[str], *, rate: float | None = None,
     ------
     RecordingError
         Any problem with the file or the options (an option contradicting the header's unit
-        too); the message names file, line/row, column. :class:`LimitExceededError` (a
-        subclass) when a budget of ``limits`` is passed.
+        too); the message names file, line/row (bag: message and topic), column. For a bag:
+        no ``sensor_msgs/msg/Imu`` topic, several without ``topic``, an unknown ``topic``
+        (the message lists the bag's topics), a truncated or damaged file.
+        :class:`LimitExceededError` (a subclass) when a budget of ``limits`` is passed.
     InsufficientDataError
         Fewer than ``min_samples`` samples.
     """
@@ -276,6 +313,22 @@ def load(path: str | os.PathLike[str], *, rate: float | None = None,
     _check_options(label, rate, gaps, min_samples, gyro_unit, accel_unit, time_unit, kinds)
     if limits is not None and not isinstance(limits, ReadLimits):
         raise RecordingError(f"{label}: limits must be a ReadLimits, got {type(limits).__name__}")
+    if topic is not None and (not isinstance(topic, str) or not topic):
+        raise RecordingError(f"{label}: topic must be a non-empty topic name, got {topic!r}")
+    bag = _rosbag.detect(path)
+    if bag is not None:
+        given = {"time_column": time_column, "time_unit": time_unit, "gyro_unit": gyro_unit,
+                 "accel_unit": accel_unit, "units": units, "kinds": kinds}
+        return _load_bag(Path(os.fspath(path)), label, bag, topic, rate, columns, gaps,
+                         min_samples, limits or DEFAULT_LIMITS,
+                         [k for k, v in given.items() if v is not None])
+    if Path(os.fspath(path)).suffix.lower() in _rosbag.SUFFIXES and os.path.isfile(path):
+        raise UnsupportedFormatError(
+            f"{label} is not a ROS bag: it does not start like a ROS1 bag ('#ROSBAG V2.0'), an "
+            "MCAP file ('\\x89MCAP0\\r\\n') or an sqlite3 database ('SQLite format 3')")
+    if topic is not None:
+        raise RecordingError(f"{label}: topic={topic!r} applies only to ROS bags (.bag, .mcap, "
+                             ".db3, a ROS2 bag directory); this is not one")
     reader = _textio.open_source(Path(os.fspath(path)), label, limits or DEFAULT_LIMITS)
     try:
         return _load(reader, label, rate, time_column, time_unit, columns, gyro_unit, accel_unit,
@@ -372,6 +425,7 @@ def _load(reader: _textio.Reader, label: str, rate: float | None, time_column: s
                              f"or time_column= (columns: {', '.join(names)})")
     t_header = header_units[tcol] if tcol is not None else None
     t_unit = t_header if t_header is not None else unit_of.get(tcol) if tcol is not None else None
+    infer = tcol is not None and t_unit is None and time_unit is None  # no unit given anywhere
     try:
         t_factor = parse_unit(t_unit or time_unit or "s", "time")[1]
     except InputError as exc:
@@ -385,7 +439,7 @@ def _load(reader: _textio.Reader, label: str, rate: float | None, time_column: s
         agree(label, names[tcol], "time", t_unit, time_unit, "time_unit", source)
     used = ([tcol] if tcol is not None else []) + chans
     t_raw, data, exact, line_of = reader.read(
-        used, 0 if tcol is not None and t_factor < 1 else None, lambda j: names[j],
+        used, 0 if tcol is not None and (t_factor < 1 or infer) else None, lambda j: names[j],
         split_first=tcol is not None)
 
     def where(row: int) -> str:
@@ -400,6 +454,12 @@ def _load(reader: _textio.Reader, label: str, rate: float | None, time_column: s
                      "set kinds= if the names are not recognised")
     if t_raw is not None:
         _checks.check_finite(t_raw[:, None], [names[tcol or 0]], label, where, "time column")
+        if infer:
+            found = integer_time_unit(exact if exact is not None else t_raw, label,
+                                      names[tcol or 0])
+            if found is not None:
+                t_factor = parse_unit(found[0], "time")[1]
+                warns.append(found[1])
     _checks.check_finite(data, [names[j] for j in chans], label, where)
     _check_count(data.shape[0], min_samples, label)
     for i, f in enumerate(factors):
@@ -422,6 +482,112 @@ def _check_count(n: int, min_samples: int, label: str) -> None:
     if n < min_samples:
         raise InsufficientDataError(f"{label}: {n} sample(s); at least min_samples={min_samples}"
                                     " are needed")
+
+
+def integer_time_unit(stamps: np.ndarray, label: str, name: str) -> tuple[str, str] | None:
+    """The unit of a time column of integer stamps given without a unit, and the warning.
+
+    The stamps are Unix time in unit ``u`` when the first one, read in ``u``, falls between
+    2000 and 2100 (ns ≈ 1.7e18, µs ≈ 1.7e15, ms ≈ 1.7e12, s ≈ 1.7e9); that unit is taken when
+    its median interval gives a rate within :data:`STAMP_RATE_RANGE` (1 Hz to 100 kHz). Other
+    stamps (time since boot, since the start) take the one unit of s, ms, us, ns whose median
+    interval gives such a rate, when the first stamp in it is no later than 2100.
+
+    Parameters
+    ----------
+    stamps : ndarray, shape (N,)
+        The time column as read: int64 (exact) or float64.
+    label, name : str
+        File and column name, for the messages.
+
+    Returns
+    -------
+    (unit, warning) or None
+        None when the values are not all integers (the column is then read as seconds), or
+        when fewer than two samples or a non-positive median interval leave nothing to infer
+        from (the time checks report that).
+
+    Raises
+    ------
+    RecordingError
+        Integer stamps for which no unit or more than one unit is plausible; the message names
+        the file, the column, the candidates and asks for ``time_unit``.
+    """
+    if stamps.dtype.kind in "iu":
+        ints = stamps.astype(np.int64)
+    else:
+        if not stamps.size or float(np.max(np.abs(stamps))) >= 2.0**53 \
+                or not np.array_equal(stamps, np.floor(stamps)):
+            return None
+        ints = stamps.astype(np.int64)
+    if ints.size < 2:
+        return None
+    step = float(np.median(np.diff(ints)))
+    if not step > 0:
+        return None
+    lo, hi = STAMP_RATE_RANGE
+    first = abs(float(ints[0]))
+    rates = {u: ticks / step for u, ticks in _TICKS}
+    epoch = [u for u, ticks in _TICKS if _EPOCH_RANGE_S[0] <= first / ticks <= _EPOCH_RANGE_S[1]]
+    plausible = [u for u, _ in _TICKS if lo <= rates[u] < hi
+                 and first / dict(_TICKS)[u] <= _EPOCH_RANGE_S[1]]
+    shown = f"{step:.0f}" if step.is_integer() else f"{step:g}"
+    ask = (f"; pass time_unit= (s, ms, us or ns; CLI --time-unit) or give the unit in the "
+           f"header (e.g. '{name} [ns]')")
+    head = f"{label}: time column {name!r} holds integer stamps without a unit"
+    if epoch:
+        unit = epoch[0]
+        if unit not in plausible:
+            raise RecordingError(
+                f"{head}: they look like Unix time in {_UNIT_WORDS[unit]} (first "
+                f"{int(ints[0])}), but the median interval {shown} {unit} would be "
+                f"{rates[unit]:.6g} Hz, outside {lo:g} Hz .. {hi:g} Hz for an IMU{ask}")
+        why = f"Unix time in {_UNIT_WORDS[unit]}"
+    elif len(plausible) == 1:
+        unit = plausible[0]
+        why = "the only unit with a plausible IMU rate"
+    else:
+        cands = ", ".join(f"{u}: {rates[u]:.6g} Hz" for u in (plausible or [u for u, _ in _TICKS]))
+        what = ("ambiguous: more than one unit gives a plausible IMU rate" if plausible else
+                f"no unit gives a plausible IMU rate ({lo:g} Hz .. {hi:g} Hz)")
+        raise RecordingError(f"{head}; their unit is {what} (median interval {shown} -> "
+                             f"{cands}){ask}")
+    return unit, (f"{label}: time column {name!r} holds integer stamps; read as "
+                  f"{_UNIT_WORDS[unit]} (median interval {shown} {unit} = {rates[unit]:.6g} Hz; "
+                  f"{why}); pass time_unit= to override")
+
+
+def _load_bag(path: Path, label: str, kind: str, topic: str | None, rate: float | None,
+              columns: Sequence[str | int] | None, gaps: str, min_samples: int,
+              limits: ReadLimits, refused: list[str]) -> Recording:
+    """A :class:`Recording` of one ``sensor_msgs/msg/Imu`` topic of a bag (checked like any)."""
+    if refused:
+        raise RecordingError(
+            f"{label}: {', '.join(refused)} do(es) not apply to a ROS bag: sensor_msgs/msg/Imu "
+            "is in rad/s and m/s^2 (REP 103) and timed by header.stamp; use topic= and columns=")
+    msgs = _rosbag.read_imu(path, topic=topic, limits=limits, label=label)
+    names = list(_rosbag.CHANNELS)
+    chans = list(range(len(names)))
+    if columns is not None:
+        chans = [_textio.resolve(c, names, names, label, "column") for c in columns]
+        if len(set(chans)) != len(chans):
+            raise RecordingError(f"{label}: a channel is selected twice in columns={columns!r}")
+    data = np.ascontiguousarray(msgs.data[:, chans], dtype=np.float64)
+    names = [names[j] for j in chans]
+    kinds = ["gyro" if n.startswith("gyro") else "accel" for n in names]
+    units = [SI_UNITS[k] for k in kinds]
+
+    def where(row: int) -> str:
+        return f"message {row} of topic {msgs.topic!r}"
+
+    _checks.check_finite(data, names, label, where)
+    _check_count(data.shape[0], min_samples, label)
+    warns = list(msgs.warnings)
+    stamps = msgs.stamps_ns
+    tname = "header.stamp" if msgs.time_source == "header" else "receive time"
+    rate_hz, time, data, segments = _check_time((stamps - stamps[0]).astype(np.float64), 1e9,
+                                                data, rate, gaps, label, where, tname, warns)
+    return _finish(data, float(rate_hz), names, kinds, units, time, warns, label, segments, 4)
 
 
 def _check_time(raw: np.ndarray, ticks: float, data: np.ndarray, rate: float | None, gaps: str,

@@ -733,6 +733,9 @@ def open_source(path: Path, label: str, limits: ReadLimits | None = None) -> Rea
                 magic = fh.read(8)
         except (OSError, EOFError) as exc:
             raise RecordingError(f"{label}: corrupt gzip file: {exc}") from exc
+    if gz and magic.startswith((b"#ROSBAG", b"\x89MCAP", b"SQLite f")):
+        raise UnsupportedFormatError(f"{label} is a gzip-compressed ROS bag; decompress it "
+                                     "first (bags are read uncompressed)")
     if magic.startswith((b"\x93NUMPY", b"PK\x03\x04")):
         reader = _arrayio.open_arrays(path, label, gz, magic.startswith(b"PK"), limits)
         check_fields(reader.fields, label, limits)

@@ -18,10 +18,12 @@ import logging
 import os
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 
@@ -29,8 +31,9 @@ from imunoise import __version__
 from imunoise.errors import ImunoiseError, UnsupportedFormatError
 from imunoise.service.deps import BodyLimit, RequireToken
 from imunoise.service.dispatch import Dispatcher
+from imunoise.service.openapi import complete as complete_openapi
 from imunoise.service.reads import HotReads, health_json
-from imunoise.service.routes import datasheets, jobs, pages, process_noise, recordings
+from imunoise.service.routes import datasheets, docs, jobs, pages, process_noise, recordings
 from imunoise.service.schemas import Health
 from imunoise.service.settings import Settings
 from imunoise.service.store import Store
@@ -62,6 +65,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             await run_in_threadpool(dispatcher.shutdown)
 
     app = FastAPI(title="imunoise", version=__version__, lifespan=lifespan,
+                  docs_url=None, redoc_url=None,  # (served with local assets: routes/docs.py)
                   description="IMU noise characterization: upload static recordings, get the "
                               "Allan family with intervals, noise terms, reports and Q.")
     app.state.settings = settings
@@ -108,8 +112,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                         media_type="application/json")
 
     for router in (recordings.router, jobs.router, datasheets.router, process_noise.router,
-                   pages.router):
+                   pages.router, docs.router):
         app.include_router(router)
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            base = get_openapi(title=app.title, version=app.version,
+                               description=app.description, routes=app.routes)
+            app.openapi_schema = complete_openapi(base, recordings.OPTIONS)
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
     return app
 
 

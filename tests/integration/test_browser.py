@@ -30,6 +30,7 @@ from tests.browser import (
     CHROMIUM,
     BrowserPage,
     RenderResult,
+    artifacts_dir,
     browser_page,
     chromium_path,
     render_check,
@@ -228,3 +229,37 @@ def test_service_pages_render(service_available: None, chromium: str, tmp_path: 
             result = render_check(bp.page, reports[0], min_figures=2, name="service-report")
             kinds = _figure_kinds(bp)
         _assert_report(result, kinds, bp.errors)
+
+
+@pytest.mark.browser
+def test_api_docs_render_offline(service_available: None, chromium: str, tmp_path: Path) -> None:
+    """/docs (Swagger UI) renders every operation with the network off: each request to
+    another host is aborted and recorded (there must be none)."""
+    with _running_service(tmp_path) as base, browser_page() as bp:
+        outside: list[str] = []
+
+        def only_this_server(route: Any) -> None:
+            url = route.request.url
+            if url.startswith(base + "/"):
+                route.continue_()
+            else:
+                outside.append(url)
+                route.abort()
+
+        bp.page.context.route("**/*", only_this_server)
+        import httpx
+
+        n_ops = sum(len(ops) for ops in httpx.get(f"{base}/openapi.json", trust_env=False)
+                    .json()["paths"].values())
+        response = bp.page.goto(f"{base}/docs", wait_until="load", timeout=20_000)
+        assert response is not None and response.status == 200
+        bp.page.wait_for_selector(".opblock", timeout=20_000)
+        shown = bp.page.locator(".opblock").count()
+        shot = artifacts_dir() / "service-docs.png"
+        bp.page.screenshot(path=str(shot), full_page=True)
+        assert shown == n_ops, f"Swagger UI shows {shown} of {n_ops} operations ({shot})"
+        assert bp.page.locator(".opblock-summary-path", has_text="/recordings").count() >= 1
+        bp.page.locator(".opblock-summary").first.click()  # an operation opens (the JS runs)
+        bp.page.wait_for_selector(".opblock-body", timeout=10_000)
+        assert outside == [], f"the docs pages fetched from other hosts: {outside}"
+        assert bp.errors == [], "\n".join(bp.errors)

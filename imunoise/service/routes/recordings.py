@@ -43,11 +43,15 @@ def _disk_full(detail: str) -> HTTPException:
 
 #: Loader options accepted as form fields (multipart) or query parameters (raw body).
 OPTIONS = ("rate", "time_column", "time_unit", "columns", "gyro_unit", "accel_unit", "units",
-           "kinds", "gaps", "name")
-_SUFFIXES = (".csv", ".tsv", ".txt", ".dat", ".npy", ".npz")
+           "kinds", "gaps", "name", "topic")
+#: ROS bag files (a ROS2 bag *directory* cannot be uploaded: send its .db3 or .mcap file).
+_BAG_SUFFIXES = (".bag", ".mcap", ".db3")
+_SUFFIXES = (".csv", ".tsv", ".txt", ".dat", ".npy", ".npz", *_BAG_SUFFIXES)
 _CONTENT_TYPES = {"text/csv": ".csv", "text/tab-separated-values": ".tsv",
                   "text/plain": ".txt", "application/x-npy": ".npy",
-                  "application/x-npz": ".npz"}
+                  "application/x-npz": ".npz", "application/x-rosbag": ".bag",
+                  "application/x-mcap": ".mcap", "application/vnd.sqlite3": ".db3",
+                  "application/x-sqlite3": ".db3"}
 _ID = re.compile(r"^[0-9a-f]{32}$")
 #: The multipart parser's own cap on a text field, as a multiple of the per-field limit: fields
 #: up to it are measured and named in the 422; longer ones are cut off by the parser.
@@ -62,7 +66,8 @@ def _file_suffix(filename: str) -> str:
 
 
 def _suffix(filename: str | None, content_type: str | None, fmt: str | None) -> str:
-    expected = f"expected {', '.join(_SUFFIXES)} (optionally .gz)"
+    expected = (f"expected {', '.join(_SUFFIXES)} (text and NumPy files optionally .gz; a "
+                "ROS2 bag directory cannot be uploaded: send its .db3 or .mcap file)")
     mime = (content_type or "").split(";")[0].strip().lower()
     if fmt:
         s = "." + fmt.lower().lstrip(".")
@@ -79,6 +84,9 @@ def _suffix(filename: str | None, content_type: str | None, fmt: str | None) -> 
     base = s[:-3] if s.endswith(".gz") else s
     if base not in _SUFFIXES:
         raise HTTPException(415, f"unsupported file type {s!r}: {expected}")
+    if base in _BAG_SUFFIXES and base != s:
+        raise HTTPException(415, f"unsupported file type {s!r}: a ROS bag is read uncompressed; "
+                                 f"upload the {base} file itself")
     return s
 
 
@@ -122,7 +130,7 @@ def _parse_options(opts: dict[str, str]) -> dict[str, Any]:
         except ValueError:
             raise HTTPException(422, f"rate: expected a number of Hz, got "
                                      f"{opts['rate']!r}") from None
-    for key in ("time_unit", "gyro_unit", "accel_unit", "gaps"):
+    for key in ("time_unit", "gyro_unit", "accel_unit", "gaps", "topic"):
         if opts.get(key):
             kw[key] = opts[key]
     if opts.get("time_column"):

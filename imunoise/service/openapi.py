@@ -1,0 +1,141 @@
+"""The OpenAPI document: what the routes' signatures cannot say, added in one place.
+
+FastAPI derives the schema from the route functions. Three things it cannot see are completed
+here by :func:`complete`:
+
+* the upload body of ``POST /recordings`` (the route reads the request stream itself, so that
+  it can enforce the budgets while streaming): a multipart form with the ``file`` and the
+  loader options, or a raw body of a recording type with the options as query parameters;
+* the media types of the responses that are not JSON (the HTML report, Kalibr's YAML, the
+  ``format`` choices of ``POST /process-noise``);
+* the error answers: every 4xx/5xx the service gives is ``{"detail": "..."}`` (a validation
+  error adds ``errors``), listed per operation with what causes it.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+__all__ = ["ERRORS", "complete"]
+
+_ERROR_REF = {"$ref": "#/components/schemas/Error"}
+_ERROR_SCHEMA: dict[str, Any] = {
+    "title": "Error", "type": "object", "required": ["detail"],
+    "description": "Every error answer: what is wrong, naming the field, file line or limit.",
+    "properties": {
+        "detail": {"type": "string", "title": "Detail"},
+        "errors": {"type": "array", "title": "Errors",
+                   "description": "request validation only: each offending field",
+                   "items": {"type": "object", "properties": {
+                       "loc": {"type": "array", "items": {}}, "msg": {"type": "string"}}}},
+    },
+}
+
+#: What each error status means in this API.
+ERRORS: dict[int, str] = {
+    401: "a bearer token is required (IMUNOISE_API_TOKEN is set) and was missing or wrong",
+    404: "no such recording, job, datasheet or result",
+    409: "the analysis is queued, running or failed (the detail says which, with the error)",
+    413: "the body is larger than its budget (IMUNOISE_MAX_UPLOAD_MB / IMUNOISE_MAX_JSON_KB)",
+    415: "the upload is not a recording type (CSV/TSV/TXT/DAT, NPY/NPZ, ROS bag, optionally .gz)",
+    422: "the request or the file's content is invalid (the loader's message: line, column)",
+    500: "an internal error (logged on the server; the answer says nothing more)",
+    503: "the job queue is full or the database is busy; retry after Retry-After seconds",
+    507: "the server's disk is full",
+}
+
+_WRITE = (401, 413, 422, 500, 507)
+_OPERATIONS: dict[tuple[str, str], tuple[int, ...]] = {
+    ("post", "/recordings"): (*_WRITE, 415, 503),
+    ("get", "/recordings/{rec_id}"): (404, 500),
+    ("delete", "/recordings/{rec_id}"): (401, 404, 409, 500, 503, 507),
+    ("get", "/recordings/{rec_id}/analysis"): (404, 409, 500),
+    ("get", "/recordings/{rec_id}/report"): (404, 409, 500),
+    ("get", "/recordings/{rec_id}/kalibr.yaml"): (404, 409, 500),
+    ("get", "/jobs/{job_id}"): (404, 500),
+    ("get", "/datasheets/{name}"): (404, 500),
+    ("post", "/process-noise"): (*_WRITE, 404, 409),
+}
+
+_MEDIA: dict[tuple[str, str], dict[str, Any]] = {
+    ("get", "/recordings/{rec_id}/report"): {
+        "text/html": {"schema": {"type": "string"}}},
+    ("get", "/recordings/{rec_id}/kalibr.yaml"): {
+        "application/yaml": {"schema": {"type": "string"}}},
+    ("post", "/process-noise"): {
+        "application/json": {"schema": {"type": "object"}},
+        "application/yaml": {"schema": {"type": "string"},
+                             "description": "format yaml, kalibr or kfgins"},
+        "text/csv": {"schema": {"type": "string"}},
+        "text/plain": {"schema": {"type": "string"}, "description": "format matlab"},
+        "application/octet-stream": {"schema": {"type": "string", "format": "binary"},
+                                     "description": "format npz"}},
+}
+
+#: Raw upload bodies and the recording type each stands for.
+_RAW_TYPES = {"text/csv": "CSV", "text/tab-separated-values": "TSV", "text/plain": "text",
+              "application/x-npy": "NumPy .npy", "application/x-npz": "NumPy .npz",
+              "application/octet-stream": "any type, named by the format query parameter "
+                                          "(e.g. format=csv.gz, npy, bag, mcap)"}
+
+
+def _upload_body(options: tuple[str, ...]) -> dict[str, Any]:
+    fields: dict[str, Any] = {
+        "file": {"type": "string", "format": "binary",
+                 "description": "the recording (its name's suffix gives the type)"}}
+    for name in options:
+        fields[name] = {"type": "string", "description": f"loader option {name!r} (as the "
+                                                         f"CLI option --{name.replace('_', '-')})"}
+    raw = {mime: {"schema": {"type": "string", "format": "binary"},
+                  "description": f"{what}; loader options as query parameters"}
+           for mime, what in _RAW_TYPES.items()}
+    return {"required": True, "description": "the recording: a multipart form, or the raw file",
+            "content": {"multipart/form-data": {"schema": {
+                "type": "object", "required": ["file"], "properties": fields}}, **raw}}
+
+
+def complete(schema: dict[str, Any], upload_options: tuple[str, ...]) -> dict[str, Any]:
+    """``schema`` (FastAPI's) with the upload body, media types and error answers added.
+
+    Parameters
+    ----------
+    schema : dict
+        The document of :func:`fastapi.openapi.utils.get_openapi`; not modified.
+    upload_options : tuple of str
+        The loader options ``POST /recordings`` accepts as form fields / query parameters.
+    """
+    out = copy.deepcopy(schema)
+    schemas = out.setdefault("components", {}).setdefault("schemas", {})
+    schemas["Error"] = _ERROR_SCHEMA
+    paths = out.get("paths", {})
+    for (method, path), statuses in _OPERATIONS.items():
+        op = paths.get(path, {}).get(method)
+        if op is None:
+            continue
+        responses = op.setdefault("responses", {})
+        for status in statuses:
+            responses[str(status)] = {"description": ERRORS[status],
+                                      "content": {"application/json": {"schema": _ERROR_REF}}}
+    for (method, path), media in _MEDIA.items():
+        op = paths.get(path, {}).get(method)
+        if op is not None:
+            ok = next(code for code in op["responses"] if code.startswith("2"))
+            op["responses"][ok]["content"] = media
+    upload = paths.get("/recordings", {}).get("post")
+    if upload is not None:
+        upload["requestBody"] = _upload_body(upload_options)
+        params = upload.setdefault("parameters", [])
+        params += [{"name": n, "in": "query", "required": False, "schema": {"type": "string"},
+                    "description": f"raw body: loader option {n!r}"}
+                   for n in (*upload_options, "format")]
+    # (FastAPI's default validation-error schema is not what the service sends)
+    for name in ("HTTPValidationError", "ValidationError"):
+        schemas.pop(name, None)
+    for ops in paths.values():
+        for op in ops.values():
+            r422 = op.get("responses", {}).get("422")
+            if r422 is not None:
+                r422["description"] = ERRORS[422]
+                r422["content"] = {"application/json": {"schema": _ERROR_REF}}
+    return out
