@@ -4,7 +4,11 @@
 [--gnss-time-base gps_sow|gps] [--gnss-sigma H V] [--wheels wheels.csv] (--datasheet NAME |
 --analysis JSON | --spec TOML) [--config nav.toml] [--drive-json drive.json]
 [--layout ins15|ins21] --out traj.csv [--truth truth.csv] [--smooth] [--json]
-[--allow-inconsistent]``
+[--allow-inconsistent] [--nav-out FILE.nav] [--pos-out FILE.pos] [--geojson-out FILE.geojson]
+[--kml-out FILE.kml] [--track-every N] [--gps-week WEEK]``, or for a KF-GINS data set
+``imunoise navigate --kfgins-config kf-gins.yaml|DIR --out traj.csv [--truth truth.nav]``
+(:mod:`imunoise.nav.kfgins`: the YAML gives the files, times, initial state, noise model and
+lever arm; the run is in the IMU file's FRD frame).
 
 An adapter only: read the files (:mod:`imunoise.nav.io`; the IMU file block by block), build
 the configuration (:mod:`imunoise.nav.config`: ``drive.json`` geometry first, then the nav
@@ -58,13 +62,7 @@ def _config(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
     if args.layout:
         cfg = dataclasses.replace(cfg, layout=args.layout)
     mounting = run.mounting
-    kw: dict[str, Any] = {}
-    if args.mounting_rpy is not None:
-        kw["rpy"] = tuple(x * DEG for x in args.mounting_rpy)
-    if args.imu_time_offset is not None:
-        kw["imu_time_offset_s"] = args.imu_time_offset
-    if args.gnss_time_offset is not None:
-        kw["gnss_time_offset_s"] = args.gnss_time_offset
+    kw = _mounting_overrides(args)
     if kw:
         mounting = dataclasses.replace(mounting, **kw)
     return cfg, run.initial, mounting, run.heights
@@ -78,6 +76,9 @@ def navigate(args: argparse.Namespace) -> int:
     """Run the command (``args`` from :func:`add_parser`'s parser); returns the exit status."""
     from imunoise.nav.filter import warm
 
+    kf = _kfgins(args)          # the command line is checked before any compilation starts
+    if kf is None:
+        _require_files(args)
     cold = not warm.cached()
     warm.start()  # cold numba cache: compile the filter loop in a second process meanwhile
     if cold:
@@ -89,11 +90,22 @@ def navigate(args: argparse.Namespace) -> int:
     from imunoise.nav.mounting import apply_gnss_offset, apply_mounting
 
     t0 = time.perf_counter()
-    model = _model(args)
-    cfg, initial, mounting, heights = _config(args)
+    if kf is not None:
+        model = _model(args) if _has_model(args) else kf.noise_model()
+        cfg, initial, mounting, heights = _kfgins_config(args, kf)
+        imu_path, gnss_path = str(kf.imu_path), str(kf.gnss_path)
+    else:
+        model = _model(args)
+        cfg, initial, mounting, heights = _config(args)
+        imu_path, gnss_path = args.imu, args.gnss
     if getattr(args, "smooth", False):
         cfg = dataclasses.replace(cfg, smooth=True)
-    gnss = apply_gnss_offset(_read_gnss(io, args, heights), mounting)
+    if kf is not None:
+        from imunoise.nav import kfgins
+
+        gnss = apply_gnss_offset(kfgins.read_gnss(kf.gnss_path), mounting)
+    else:
+        gnss = apply_gnss_offset(_read_gnss(io, args, heights), mounting)
     assert gnss is not None  # a file was read
     wheels = io.read_wheels(args.wheels) if args.wheels else None
     truth = io.read_truth(args.truth, heights=heights) if args.truth else None
@@ -106,12 +118,14 @@ def navigate(args: argparse.Namespace) -> int:
                                 f"(it has {', '.join(have)}); set wheel_config in --config")
     t_read = time.perf_counter() - t0
     clock = _Clock()
+    raw_imu = kf.iter_imu() if kf is not None else io.iter_imu(args.imu)
     imu_chunks = clock.wrap("read", (apply_mounting(c, mounting, cfg.body_frame)
-                                     for c in io.iter_imu(args.imu)), counter=True)
-    comments = (f"inputs: {args.imu}, {args.gnss}" + (f", {args.wheels}" if args.wheels else "")
+                                     for c in raw_imu), counter=True)
+    comments = (f"inputs: {imu_path}, {gnss_path}" + (f", {args.wheels}" if args.wheels else "")
                 + f"; noise model: {(model.source or 'model').split(';')[0]}",
-                mounting.describe())
-    writer = io.TrajectoryWriter(args.out, truth, comments=comments, heights=heights)
+                mounting.describe(), *(kf.notes if kf is not None else ()))
+    writer = _Writers(io.TrajectoryWriter(args.out, truth, comments=comments, heights=heights),
+                      _extra_writers(args, imu_path))
     errors: list[Any] = []
     result: Any = None
     n_out, t_first = 0, math.nan
@@ -137,6 +151,7 @@ def navigate(args: argparse.Namespace) -> int:
         raise
     assert result is not None
     summary = (evaluate.summarize(evaluate.concat(errors)) if errors else None)
+    extra_out = writer.extra_paths
     n_imu = clock.samples
     t_run = clock.get("filter") - clock.get("read")
     doc: dict[str, Any] = {
@@ -151,6 +166,12 @@ def navigate(args: argparse.Namespace) -> int:
         "errors": None if summary is None else summary.to_dict(),
         "mounting": mounting.to_dict(), "heights": heights.to_dict(),
     }
+    if extra_out:
+        doc["outputs"] = extra_out
+    if kf is not None:
+        doc["kfgins"] = {"config": str(kf.source), "imu": imu_path, "gnss": gnss_path,
+                         "start_time_s": kf.start_time, "end_time_s": kf.end_time,
+                         "notes": list(kf.notes)}
     r = doc["result"]
     r["n_epochs"], r["t0_s"] = n_out, t_first
     r["valid_fraction"] = _valid_fraction(result)
@@ -167,6 +188,101 @@ def navigate(args: argparse.Namespace) -> int:
         if not allow:
             return EXIT_INCONSISTENT
     return 0
+
+
+def _has_model(args: argparse.Namespace) -> bool:
+    return bool(args.datasheet or args.analysis or args.spec)
+
+
+def _require_files(args: argparse.Namespace) -> None:
+    """Without --kfgins-config: --imu, --gnss and a noise source are required."""
+    missing = [o for o, v in (("--imu", args.imu), ("--gnss", args.gnss)) if not v]
+    if not _has_model(args):
+        missing.append("one of --datasheet, --analysis, --spec")
+    if missing:
+        raise ImunoiseError(f"navigate: the following arguments are required: "
+                            f"{', '.join(missing)} (or --kfgins-config for a KF-GINS data set)")
+
+
+def _kfgins(args: argparse.Namespace) -> Any:
+    """The KF-GINS configuration of --kfgins-config (None without it); refuses the options
+    it replaces."""
+    path = getattr(args, "kfgins_config", None)
+    if not path:
+        return None
+    clash = [o for o, v in (("--imu", args.imu), ("--gnss", args.gnss),
+                            ("--config", args.config), ("--drive-json", args.drive_json),
+                            ("--wheels", args.wheels),
+                            ("--gnss-format", args.gnss_format not in (None, "auto")),
+                            ("--gnss-time-base", args.gnss_time_base),
+                            ("--gnss-sigma", args.gnss_sigma)) if v]
+    if clash:
+        raise ImunoiseError(f"--kfgins-config: {', '.join(clash)} cannot be combined with it "
+                            "(the KF-GINS YAML gives the files, the lever arm and the initial "
+                            "state)")
+    from imunoise.nav import kfgins
+
+    return kfgins.read_config(path)
+
+
+def _kfgins_config(args: argparse.Namespace, kf: Any) -> tuple[Any, Any, Any, Any]:
+    """(NavConfig, InitialState, Mounting, Heights) of a KF-GINS run (FRD body frame)."""
+    from imunoise.geo.geoid import Heights
+    from imunoise.nav.mounting import Mounting
+
+    cfg = kf.nav_config(**({"layout": args.layout} if args.layout else {}))
+    kw: dict[str, Any] = {"body_frame": "frd", **_mounting_overrides(args)}
+    return cfg, kf.initial_state(), Mounting(**kw), Heights()
+
+
+def _mounting_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The Mounting fields the command line sets (--mounting-rpy, the time offsets)."""
+    kw: dict[str, Any] = {}
+    if args.mounting_rpy is not None:
+        kw["rpy"] = tuple(x * DEG for x in args.mounting_rpy)
+    if args.imu_time_offset is not None:
+        kw["imu_time_offset_s"] = args.imu_time_offset
+    if args.gnss_time_offset is not None:
+        kw["gnss_time_offset_s"] = args.gnss_time_offset
+    return kw
+
+
+def _extra_writers(args: argparse.Namespace, source: str) -> list[Any]:
+    """The writers of --nav-out, --pos-out, --geojson-out, --kml-out."""
+    from imunoise.nav import trajectory_formats as tf
+
+    week = getattr(args, "gps_week", None)
+    every = getattr(args, "track_every", None) or 1
+    out = []
+    for fmt in ("nav", "pos", "geojson", "kml"):
+        path = getattr(args, f"{fmt}_out", None)
+        if path:
+            out.append(tf.open_writer(fmt, path, week=week, every=every, source=source))
+    return out
+
+
+class _Writers:
+    """traj.csv's writer and the extra format writers, fed and finished together."""
+
+    def __init__(self, main: Any, extra: list[Any]) -> None:
+        self.main, self.extra = main, extra
+        self.extra_paths: dict[str, str] = {}
+
+    def write(self, chunk: Any, err: Any) -> None:
+        self.main.write(chunk, err)
+        for w in self.extra:
+            w.write(chunk)
+
+    def close(self) -> Any:
+        path = self.main.close()
+        for w in self.extra:
+            self.extra_paths[w.kind] = str(w.close())
+        return path
+
+    def abort(self) -> None:
+        self.main.abort()
+        for w in self.extra:
+            w.abort()
 
 
 def _read_gnss(io: Any, args: argparse.Namespace, heights: Any) -> Any:
@@ -330,9 +446,17 @@ def add_parser(sub: Any) -> None:
                     "imunoise simulate drive) with the IMU noise of a datasheet, an analysis "
                     "or a spec; write traj.csv and print a summary (error statistics and NEES "
                     "with --truth).")
-    p.add_argument("--imu", required=True, help="IMU file: time [s], gyro_x..z, accel_x..z "
-                                                "(or dtheta_x..z, dv_x..z) with units")
-    p.add_argument("--gnss", required=True, help="GNSS file: imunoise CSV (time, lat, lon, h, "
+    p.add_argument("--kfgins-config", metavar="YAML_OR_DIR",
+                   help="run a KF-GINS data set: its kf-gins.yaml (or the directory holding "
+                        "it) gives the IMU file (header-less increments, FRD), the GNSS file "
+                        "(7/13 columns), start/end time, initial state and std, the imunoise "
+                        "noise block and antlever; replaces --imu, --gnss, --config and the "
+                        "noise source (--datasheet/--analysis/--spec still override the noise "
+                        "model). Relative paths: the current directory, then the YAML's "
+                        "directory, then its parent")
+    p.add_argument("--imu", help="IMU file: time [s], gyro_x..z, accel_x..z "
+                                 "(or dtheta_x..z, dv_x..z) with units")
+    p.add_argument("--gnss", help="GNSS file: imunoise CSV (time, lat, lon, h, "
                                                  "sigma_e/n/u, optional v_e/n/u, "
                                                  "sigma_ve/vn/vu), RTKLIB .pos, NMEA or UBX")
     p.add_argument("--gnss-format", choices=("auto", "csv", "rtklib", "nmea", "ubx"),
@@ -348,7 +472,7 @@ def add_parser(sub: Any) -> None:
                         "fixes without a GST sentence (HDOP is not turned into a sigma)")
     p.add_argument("--wheels", help="wheel-speed file: time, v_fl/v_fr/v_bl/v_br (any subset), "
                                     "optional steer")
-    src = p.add_mutually_exclusive_group(required=True)
+    src = p.add_mutually_exclusive_group()
     src.add_argument("--datasheet", metavar="NAME", help="a bundled datasheet (imunoise "
                                                          "datasheets) or a datasheet TOML")
     src.add_argument("--analysis", metavar="JSON", help="an imunoise analyze --json document")
@@ -361,7 +485,22 @@ def add_parser(sub: Any) -> None:
                                                                 "(overrides the config)")
     p.add_argument("--out", required=True, help="output trajectory CSV (traj.csv)")
     p.add_argument("--truth", help="truth file (time + position; velocity and attitude "
-                                   "optional): error statistics and NEES")
+                                   "optional): error statistics and NEES; a KF-GINS .nav "
+                                   "(truth.nav: 11 header-less columns) is found by content")
+    p.add_argument("--nav-out", metavar="FILE", help="also write the trajectory as a KF-GINS "
+                                                     ".nav file (week time lat lon h vn ve vd "
+                                                     "roll pitch yaw)")
+    p.add_argument("--pos-out", metavar="FILE", help="also write the trajectory as an RTKLIB "
+                                                     ".pos solution (llh, GPST week tow)")
+    p.add_argument("--geojson-out", metavar="FILE", help="also write the track as an RFC 7946 "
+                                                         "GeoJSON LineString")
+    p.add_argument("--kml-out", metavar="FILE", help="also write the track as a KML 2.2 "
+                                                     "LineString")
+    p.add_argument("--track-every", type=int, metavar="N",
+                   help="GeoJSON/KML: every N-th output epoch (and the last; default 1)")
+    p.add_argument("--gps-week", type=int, metavar="WEEK",
+                   help="GPS week of the time stamps (seconds of week) for --nav-out and "
+                        "--pos-out (default: 0, unknown)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--mounting-rpy", nargs=3, type=float, metavar=("ROLL", "PITCH", "YAW"),
                    help="IMU-to-body rotation, deg (C_bs = Rz Ry Rx; applied after the "

@@ -46,7 +46,9 @@ not increase, an impossible value.
     column of :attr:`WheelInput.speed` (K, 4) (order FL, FR, BL, BR): that wheel is not
     measured. A NaN *value* in a present column is an error (drop the column instead).
 ``truth.csv`` (:func:`read_truth`)
-    ``time [s]`` and the position of the IMU point: ``lat [deg], lon [deg], h [m]`` (also
+    (A KF-GINS ``.nav`` file, 11 header-less columns, is recognised by content and read by
+    :func:`imunoise.nav.kfgins.read_nav`.) ``time [s]`` and the position of the IMU point:
+    ``lat [deg], lon [deg], h [m]`` (also
     named ``latitude, longitude, height`` as RTKLIB writes them) or WGS84 ECEF ``x_ecef,
     y_ecef, z_ecef [m]`` (also ``x-ecef``, ``ecef_x`` ...). Optional, each group all or
     none: velocity ``v_e, v_n, v_u [m/s]`` (local ENU), attitude ``roll, pitch, yaw`` (ENU/FLU
@@ -94,6 +96,7 @@ from imunoise.nav.table import (
     iter_table,
     read_table,
 )
+from imunoise.nav.trajectory_formats import PartFile
 
 __all__ = [
     "TRAJ_COLUMNS",
@@ -577,6 +580,20 @@ def read_truth(path: str | os.PathLike[str], *, heights: Heights | None = None) 
         ``v_e`` without ``v_u``), |lat| > 90°.
     """
     msl = _height_datum(heights, "truth")
+    from imunoise.nav import kfgins
+
+    if kfgins.is_nav_file(path):     # hook: a KF-GINS .nav (11 header-less columns)
+        tt = kfgins.read_nav(path)
+        if msl is not None:
+            assert msl.geoid is not None
+            lla = np.array(tt.lla)
+            try:
+                lla[:, 2] = msl.geoid.to_ellipsoidal(lla[:, 0], lla[:, 1], lla[:, 2])
+            except InputError as exc:
+                raise NavFileError(f"{tt.source}: MSL heights: {exc}") from None
+            tt = TruthTable(tt.time, lla, tt.v_enu, tt.rpy_enu, tt.v_ned, tt.rpy_ned,
+                            source=tt.source)
+        return tt
     names = {n.strip().lower().replace(" ", "_").replace("-", "_")
              for n in header_names(path)}
     geodetic = bool(names & {"lat", "latitude"})
@@ -715,11 +732,13 @@ def write_trajectory(path: str | os.PathLike[str], result: Any, truth: TruthTabl
     return w.close()
 
 
-class TrajectoryWriter:
+class TrajectoryWriter(PartFile):
     """``traj.csv`` written chunk by chunk (:func:`write_trajectory`'s format and checks):
     :meth:`write` each :class:`~imunoise.nav.filter.ekf.NavResult` chunk in time order (the
     header follows from the first one), then :meth:`close` (renames ``path + ".part"`` to
     ``path``) or :meth:`abort` (removes it). Memory: one chunk at a time."""
+
+    description = "the trajectory"
 
     def __init__(self, path: str | os.PathLike[str], truth: TruthTable | None = None, *,
                  origin_lla: Any = None, comments: tuple[str, ...] = (),
@@ -741,9 +760,7 @@ class TrajectoryWriter:
         self.truth = truth
         self.comments = comments
         self.msl = _height_datum(heights, "output")
-        self.path = Path(path)
-        self.tmp = self.path.with_name(self.path.name + ".part")
-        self._fh: Any = None
+        PartFile.__init__(self, path)
         self._cols: list[str] | None = None
 
     def _open(self, result: Any) -> None:
@@ -850,24 +867,7 @@ class TrajectoryWriter:
         """Finish the file (rename it into place); returns its path."""
         if self._fh is None:
             raise InputError(f"{self.path}: no output epoch was written")
-        try:
-            self._fh.close()
-            os.replace(self.tmp, self.path)
-        except OSError as exc:
-            self.abort()
-            raise InputError(f"{self.path}: cannot write the trajectory ({exc})") from None
-        self._fh = None
-        return self.path
-
-    def abort(self) -> None:
-        """Drop the partial file."""
-        if self._fh is not None:
-            try:
-                self._fh.close()
-            except OSError:
-                pass
-            self._fh = None
-        self.tmp.unlink(missing_ok=True)
+        return self._into_place()
 
 
 def _format_rows(block: np.ndarray, digits: list[int], has_nan: bool) -> bytes:
