@@ -12,6 +12,15 @@ REPO = Path(__file__).resolve().parents[1]
 REFERENCE = REPO / "tests" / "data"
 
 
+@pytest.fixture(scope="session")
+def example_analysis() -> object:
+    """``pipeline.analyze`` of the bundled example recording, computed once per test run (an
+    Analysis is a frozen dataclass: the tests only read it)."""
+    from imunoise import pipeline, recording
+
+    return pipeline.analyze(recording.load(recording.example_path()))
+
+
 def reference_dir(*parts: str) -> Path:
     """Path inside ``tests/data``; a missing file fails the test (it never skips)."""
     path = REFERENCE.joinpath(*parts)

@@ -31,7 +31,7 @@ import numpy as np
 import pytest
 import yaml
 
-from imunoise import exports, recording
+from imunoise import exports
 from imunoise import pipeline as analysis
 from imunoise.constants import DEG, HOUR
 from imunoise.nav import error_model
@@ -204,8 +204,8 @@ def test_kfgins_units_corrtime_and_random_walk_only_axes() -> None:
 # -------------------------------------------------------------------------------- analyses
 
 @pytest.fixture(scope="module")
-def example() -> analysis.Analysis:
-    return analysis.analyze(recording.load(recording.example_path()))
+def example(example_analysis: analysis.Analysis) -> analysis.Analysis:
+    return example_analysis
 
 
 def test_analysis_export_is_one_document_whatever_the_route(

@@ -9,7 +9,6 @@ import pytest
 from scipy import stats
 
 from imunoise import pipeline as analysis
-from imunoise import recording
 from imunoise.errors import InputError
 from imunoise.noise import fit
 from imunoise.stats import deviations as allan
@@ -130,9 +129,8 @@ def test_gm_avar_limits() -> None:
     np.testing.assert_allclose(fit.gm_avar(long, sig, tc), q * tc**2 / long, rtol=2e-3)
 
 
-def test_analyze_example_document_schema() -> None:
-    rec = recording.load(recording.example_path())
-    an = analysis.analyze(rec)
+def test_analyze_example_document_schema(example_analysis: analysis.Analysis) -> None:
+    an = example_analysis
     doc = an.to_dict()
     g = doc["channels"]["gyro_x"]
     assert "oadev" in g["stats"]
@@ -158,13 +156,13 @@ def test_bad_inputs() -> None:
         fit.fit_filter_model(allan.deviation(y, 10.0, "oadev"), max_gm=5)
 
 
-def test_fallback_weighting_is_reported_and_warned() -> None:
+def test_fallback_weighting_is_reported_and_warned(example_analysis: analysis.Analysis) -> None:
     """OADEV of one record gets the covariance-weighted fit; TOTDEV falls back to independent
     points, and the pipeline says so (its standard errors are too small)."""
-    from imunoise import pipeline, recording
+    from imunoise import pipeline
 
-    rec = recording.load(recording.example_path())
-    an = pipeline.analyze(rec)
+    an = example_analysis
+    rec = an.recording
     assert all(ch.five_term.weighting == "gls" for ch in an.channels)
     assert not any("independent" in w for ch in an.channels for w in ch.warnings)
     tot = pipeline.analyze(rec, fit_stat="totdev")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import json
 import re
 
@@ -15,13 +17,21 @@ SPEC = re.compile(r'<script type="application/json" class="imunoise-figure" '
 
 
 def _analysis(source: str = "<array>") -> analysis.Analysis:
+    base = _base_analysis()
+    return dataclasses.replace(base, recording=dataclasses.replace(base.recording,
+                                                                   source=source))
+
+
+@functools.lru_cache(maxsize=1)
+def _base_analysis() -> analysis.Analysis:
+    """Analysed once per run (frozen: the tests only read it); :func:`_analysis` renames it."""
     rng = np.random.default_rng(4)
     n, rate = 20000, 100.0
     data = np.column_stack([1e-3 * rng.normal(size=n), 2e-3 * rng.normal(size=n),
                             9.80665 + 0.01 * rng.normal(size=n)])
     rec = recording.from_array(data, rate, names=["gyro_x", "gyro_y", "accel_z"],
                                kinds=["gyro", "gyro", "accel"],
-                               units=["rad/s", "rad/s", "m/s^2"], source=source)
+                               units=["rad/s", "rad/s", "m/s^2"])
     return analysis.analyze(rec)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from imunoise import exports, recording
+from imunoise import exports
 from imunoise import pipeline as analysis
 from imunoise.cli.main import main
 from imunoise.constants import DEG, HOUR, MICRO_G, MILLI_G
@@ -106,8 +106,9 @@ def test_formats(tmp_path: Path) -> None:
     assert "gyroparams('NoiseDensity'" in exports.matlab(esm)
 
 
-def test_from_analysis_and_q_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    an = analysis.analyze(recording.load(recording.example_path()))
+def test_from_analysis_and_q_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                 example_analysis: analysis.Analysis) -> None:
+    an = example_analysis
     path = tmp_path / "an.json"
     path.write_text(json.dumps(an.to_dict()))
     model = sources.from_analysis(json.loads(path.read_text()))
