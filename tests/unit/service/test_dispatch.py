@@ -9,6 +9,8 @@ test_service_processes.py); what is tested here is who runs which job, and how o
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +68,20 @@ def until(cond: Any, timeout: float = 5.0) -> None:
         time.sleep(0.005)
 
 
+@contextmanager
+def two_dispatchers(tmp_path: Path, max_queue: int = 8) -> Iterator[tuple[Dispatcher, Dispatcher]]:
+    """Two started dispatchers on one data directory (``a`` starts first); both shut down."""
+    settings = Settings(data_dir=tmp_path, max_queue=max_queue)
+    a, b = Dispatcher(Store(tmp_path), settings), Dispatcher(Store(tmp_path), settings)
+    a.start()
+    b.start()
+    try:
+        yield a, b
+    finally:
+        b.shutdown()
+        a.shutdown()
+
+
 def test_lock_is_exclusive_and_released(tmp_path: Path) -> None:
     a, b = ExecutorLock(tmp_path), ExecutorLock(tmp_path)
     assert a.acquire() and a.held
@@ -79,11 +95,7 @@ def test_lock_is_exclusive_and_released(tmp_path: Path) -> None:
 def test_one_supervisor_runs_every_process_job_once(tmp_path: Path,
                                                     executors: list[Recorder]) -> None:
     store = Store(tmp_path)
-    settings = Settings(data_dir=tmp_path, max_queue=8)
-    a, b = Dispatcher(store, settings), Dispatcher(Store(tmp_path), settings)
-    a.start()
-    b.start()
-    try:
+    with two_dispatchers(tmp_path) as (a, b):
         assert a.is_supervisor and not b.is_supervisor and len(executors) == 1
         mine, theirs = add_job(store), add_job(store)
         a.submit(mine, "r")  # the supervisor's own upload: handed over at once
@@ -95,19 +107,12 @@ def test_one_supervisor_runs_every_process_job_once(tmp_path: Path,
         store.finish_job(mine, "succeeded")
         time.sleep(0.05)
         assert sorted(executors[0].submitted) == sorted([mine, theirs])
-    finally:
-        b.shutdown()
-        a.shutdown()
 
 
 def test_the_other_takes_over_and_reruns_the_unfinished(tmp_path: Path,
                                                        executors: list[Recorder]) -> None:
     store = Store(tmp_path)
-    settings = Settings(data_dir=tmp_path, max_queue=8)
-    a, b = Dispatcher(store, settings), Dispatcher(Store(tmp_path), settings)
-    a.start()
-    b.start()
-    try:
+    with two_dispatchers(tmp_path) as (a, b):
         running, queued = add_job(store), add_job(store)
         store.start_job(running)  # was running when the supervisor died
         until(lambda: queued in executors[0].submitted)
@@ -116,19 +121,12 @@ def test_the_other_takes_over_and_reruns_the_unfinished(tmp_path: Path,
         assert executors[0].closed and len(executors) == 2
         assert sorted(executors[1].submitted) == sorted([running, queued])
         assert store.get_job(running)["status"] == "queued"  # re-queued for its re-run
-    finally:
-        b.shutdown()
-        a.shutdown()
 
 
 def test_queue_capacity_is_checked_where_the_upload_arrives(tmp_path: Path,
                                                           executors: list[Recorder]) -> None:
     store = Store(tmp_path)
-    a = Dispatcher(store, Settings(data_dir=tmp_path, max_queue=2))
-    b = Dispatcher(Store(tmp_path), Settings(data_dir=tmp_path, max_queue=2))
-    a.start()
-    b.start()
-    try:
+    with two_dispatchers(tmp_path, max_queue=2) as (_, b):
         jobs = [add_job(store) for _ in range(2)]
         for j in jobs:
             b.submit(j, "r")  # two active jobs: within the limit
@@ -136,6 +134,3 @@ def test_queue_capacity_is_checked_where_the_upload_arrives(tmp_path: Path,
         with pytest.raises(QueueFullError):
             b.submit(third, "r")
         b.submit(third, "r", force=True)  # re-submissions are never refused
-    finally:
-        b.shutdown()
-        a.shutdown()
