@@ -29,6 +29,7 @@ from scipy import optimize, stats
 
 from imunoise.errors import InputError
 from imunoise.noise.avar_covariance import OavarCovariance
+from imunoise.noise.gauss_markov import gm_shape_and_slope
 from imunoise.noise.models import FLICKER_FLOOR, gauss_markov_avar
 from imunoise.stats.deviations import AllanResult
 
@@ -450,6 +451,48 @@ def readout(res: AllanResult, channel: int = 0, tolerance: float = 0.2) -> Reado
 # (c) the filter model
 
 
+def model_avar_jacobian(taus: np.ndarray, p: np.ndarray, n_gm: int, use_rw: bool,
+                        use_q: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The filter model's AVAR and its exact Jacobian in the log parameters of one structure.
+
+    ``p`` = [ln N, (ln Q), (ln K), then ln σ, ln T_c per GM term]; the model AVAR is
+    v = N²/τ + 3Q²/τ² + K²τ/3 + Σ 2σ² g(τ/T_c) (q T_c g with q = 2σ²/T_c, IEEE Std 952-1997
+    C.1.6) with dv/d ln a = 2a ∂v/∂a and dv_gm/d ln T_c = −2σ² u g'(u), u = τ/T_c.
+
+    Parameters
+    ----------
+    taus : numpy.ndarray
+        Averaging times, s, shape (n,).
+    p : numpy.ndarray
+        Log parameters (ln of unit/√Hz, unit, unit/√s, unit, s), shape (1 + 2 n_gm + use_q +
+        use_rw,).
+
+    Returns
+    -------
+    (v, J) : AVAR, unit², shape (n,), and dv/dp, shape (n, p.size)
+    """
+    e = np.exp(p)
+    cols = np.empty((taus.size, p.size))
+    cols[:, 0] = 2.0 * e[0] ** 2 / taus
+    k = 1
+    if use_q:
+        cols[:, k] = 6.0 * e[k] ** 2 / taus**2
+        k += 1
+    if use_rw:
+        cols[:, k] = 2.0 * e[k] ** 2 * taus / 3.0
+        k += 1
+    v = 0.5 * cols[:, :k].sum(axis=1)
+    for i in range(n_gm):
+        s2, tc = e[k + 2 * i] ** 2, e[k + 2 * i + 1]
+        u = taus / tc
+        g, dg = gm_shape_and_slope(u)
+        vg = 2.0 * s2 * g
+        v = v + vg
+        cols[:, k + 2 * i] = 2.0 * vg
+        cols[:, k + 2 * i + 1] = -2.0 * s2 * u * dg
+    return v, cols
+
+
 def _fit_structure(taus: np.ndarray, dev: np.ndarray, w: np.ndarray, n_gm: int, use_rw: bool,
                    use_q: bool, start: FiveTermFit) -> tuple[np.ndarray, float] | None:
     """Least squares in log ADEV for one structure; returns (params, chi²) or None."""
@@ -467,25 +510,21 @@ def _fit_structure(taus: np.ndarray, dev: np.ndarray, w: np.ndarray, n_gm: int, 
     lt = np.log(taus)
     ld = np.log(dev)
 
-    def unpack(p: np.ndarray) -> tuple[float, float, float, tuple[tuple[float, float], ...]]:
-        k = 0
-        N = math.exp(p[k])
-        k += 1
-        Q = 0.0
-        if use_q:
-            Q = math.exp(p[k])
-            k += 1
-        K = 0.0
-        if use_rw:
-            K = math.exp(p[k])
-            k += 1
-        gms = tuple((math.exp(p[k + 2 * i]), math.exp(p[k + 2 * i + 1])) for i in range(n_gm))
-        return N, Q, K, gms
+    last: list[Any] = [None, None]  # scipy asks for fun and jac at the same point
+
+    def parts(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if last[0] is None or not np.array_equal(last[0], p):
+            last[0], last[1] = p.copy(), model_avar_jacobian(taus, p, n_gm, use_rw, use_q)
+        out: tuple[np.ndarray, np.ndarray] = last[1]
+        return out
 
     def resid(p: np.ndarray) -> np.ndarray:
-        N, Q, K, gms = unpack(p)
-        v = _model_avar(taus, Q, N, K, gms)
+        v, _ = parts(p)
         return np.asarray((0.5 * np.log(np.maximum(v, 1e-300)) - ld) * w)
+
+    def jac(p: np.ndarray) -> np.ndarray:
+        v, cols = parts(p)
+        return np.asarray(cols * (0.5 * w / np.maximum(v, 1e-300))[:, None])
 
     # amplitudes within ±13 decades of their start values (keeps exp() finite)
     lower = p0_arr - 30.0
@@ -496,7 +535,7 @@ def _fit_structure(taus: np.ndarray, dev: np.ndarray, w: np.ndarray, n_gm: int, 
         upper[k0 + 2 * i + 1] = math.log(t_hi * 10.0)
     p0_arr = np.clip(p0_arr, lower + 1e-9, upper - 1e-9)
     try:
-        sol = optimize.least_squares(resid, p0_arr, bounds=(lower, upper), method="trf",
+        sol = optimize.least_squares(resid, p0_arr, jac=jac, bounds=(lower, upper), method="trf",
                                      x_scale="jac", max_nfev=50 * (p0_arr.size + 1))
     except (ValueError, FloatingPointError):  # pragma: no cover - defensive
         return None

@@ -23,7 +23,8 @@ from imunoise.validate import check_float, check_taus
 
 __all__ = [
     "DEFAULT_BIAS_INSTABILITY_TAU", "FLICKER_FLOOR", "GM_PEAK_ADEV", "GM_PEAK_TAU",
-    "GaussMarkov", "bias_instability_gm", "gauss_markov_avar",
+    "GaussMarkov", "bias_instability_gm", "gauss_markov_avar", "gm_shape", "gm_shape_and_slope",
+    "gm_shape_slope",
 ]
 
 #: IEEE flat level of the bias-instability ADEV in units of B: sqrt(2 ln2 / π) ≈ 0.6643
@@ -39,13 +40,47 @@ DEFAULT_BIAS_INSTABILITY_TAU: float = 100.0
 def _gm_g(u: np.ndarray) -> np.ndarray:
     """GM AVAR in units of q T_c as a function of u = τ/T_c (series below u = 1e-2)."""
     u = np.asarray(u, dtype=float)
-    out = np.empty_like(u)
     small = u < 1e-2
-    us = u[small]
-    out[small] = us / 3.0 - us**2 / 4.0 + 7.0 * us**3 / 60.0 - us**4 / 24.0
-    ul = u[~small]
-    out[~small] = (1.0 - (3.0 - 4.0 * np.exp(-ul) + np.exp(-2.0 * ul)) / (2.0 * ul)) / ul
-    return out
+    series = u / 3.0 - u**2 / 4.0 + 7.0 * u**3 / 60.0 - u**4 / 24.0
+    ul = np.where(small, 1.0, u)  # (the closed form is not evaluated where the series is used)
+    closed = (1.0 - (3.0 - 4.0 * np.exp(-ul) + np.exp(-2.0 * ul)) / (2.0 * ul)) / ul
+    return np.asarray(np.where(small, series, closed))
+
+
+def gm_shape(u: np.ndarray) -> np.ndarray:
+    """The GM AVAR shape g(u), u = τ/T_c, float64 array (AVAR = q T_c g(τ/T_c)), unvalidated:
+    for inner loops (the fits) that have checked their τ once."""
+    return _gm_g(u)
+
+
+def gm_shape_slope(u: np.ndarray) -> np.ndarray:
+    """dg/du of :func:`gm_shape`, float64 array like ``u`` (> 0; series below u = 1e-2)."""
+    return gm_shape_and_slope(u)[1]
+
+
+def gm_shape_and_slope(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """g(u) of :func:`gm_shape` and dg/du together (one pass, shared exponentials), for the
+    fits' inner loop; float64 arrays like ``u`` (> 0)."""
+    u = np.asarray(u, dtype=float)
+    small = u < 1e-2
+    if small.any():
+        return _gm_g(u), _gm_dg_series_or_closed(u, small)
+    e1 = np.exp(-u)
+    e2 = e1 * e1
+    inv = 1.0 / u
+    a = 3.0 - 4.0 * e1 + e2
+    g = (1.0 - 0.5 * a * inv) * inv
+    dg = (-1.0 + a * inv - (2.0 * e1 - e2)) * inv * inv
+    return g, dg
+
+
+def _gm_dg_series_or_closed(u: np.ndarray, small: np.ndarray) -> np.ndarray:
+    series = 1.0 / 3.0 - u / 2.0 + 7.0 * u**2 / 20.0 - u**3 / 6.0
+    ul = np.where(small, 1.0, u)
+    e1, e2 = np.exp(-ul), np.exp(-2.0 * ul)
+    closed = (-1.0 / ul**2 + (3.0 - 4.0 * e1 + e2) / ul**3
+              - (4.0 * e1 - 2.0 * e2) / (2.0 * ul**2))
+    return np.asarray(np.where(small, series, closed))
 
 
 def _gm_dg(u: float) -> float:

@@ -11,6 +11,7 @@ draws the same map.
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -55,7 +56,15 @@ def _unit(module: str) -> int | None:
 
 def _imports(path: Path) -> list[tuple[int, str, tuple[str, ...]]]:
     """(line, imported module, imported names) of every import statement, at any depth."""
-    tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    return _parse_imports(path.read_text(encoding="utf-8"), str(path))
+
+
+@functools.cache
+def _parse_imports(text: str, where: str) -> list[tuple[int, str, tuple[str, ...]]]:
+    """:func:`_imports` of a file's text (cached on the text: the planted-violation tests parse
+    the unchanged files once)."""
+    path = Path(where)
+    tree = ast.parse(text, where)
     me = _module_name(path)
     base = me if _is_package(path) else me.rpartition(".")[0]
     out = []
@@ -82,6 +91,7 @@ def _library_files() -> list[Path]:
     return files
 
 
+@functools.cache
 def _is_module(dotted: str) -> bool:
     rel = Path(*dotted.split("."))
     return (PKG.parent / rel.with_suffix(".py")).exists() or (PKG.parent / rel).is_dir()

@@ -172,13 +172,48 @@ def test_bad_inputs() -> None:
 def test_fallback_weighting_is_reported_and_warned(example_analysis: analysis.Analysis) -> None:
     """OADEV of one record gets the covariance-weighted fit; TOTDEV falls back to independent
     points, and the pipeline says so (its standard errors are too small)."""
-    from imunoise import pipeline
+    from imunoise import pipeline, recording
 
     an = example_analysis
     rec = an.recording
     assert all(ch.five_term.weighting == "gls" for ch in an.channels)
     assert not any("independent" in w for ch in an.channels for w in ch.warnings)
-    tot = pipeline.analyze(rec, fit_stat="totdev")
+    # one gyro and one accel channel suffice (the fallback is per channel)
+    two = recording.from_array(rec.data[:, [0, 3]], rec.rate_hz,
+                               names=[rec.names[0], rec.names[3]],
+                               kinds=[rec.kinds[0], rec.kinds[3]],
+                               units=[rec.units[0], rec.units[3]])
+    tot = pipeline.analyze(two, fit_stat="totdev", spectrum=False)
+    assert len(tot.channels) == 2
     for ch in tot.channels:
         assert ch.five_term.weighting == "independent"
         assert any("treats the averaging times as independent" in w for w in ch.warnings)
+
+
+@pytest.mark.parametrize(("n_gm", "use_rw", "use_q"),
+                         [(0, False, False), (1, True, True), (2, False, True), (3, True, False)])
+def test_filter_model_jacobian_is_the_derivative_of_the_model(n_gm: int, use_rw: bool,
+                                                              use_q: bool) -> None:
+    """The exact Jacobian the structure fits use equals central differences of the model AVAR
+    (measured max relative difference ~1e-10; bound 1e-6), and the AVAR equals the sum of the
+    IEEE-952 terms (:func:`fit._model_avar`, gauss_markov_avar for the GM terms) exactly."""
+    taus = np.geomspace(1e-2, 1e4, 31)  # u = τ/T_c spans the series and the closed form
+    n_par = 1 + 2 * n_gm + int(use_rw) + int(use_q)
+    rng = np.random.default_rng(n_par)
+    p = rng.normal(-3.0, 1.0, n_par)
+    for i in range(n_gm):  # correlation times between 0.1 s and 1000 s
+        p[1 + int(use_q) + int(use_rw) + 2 * i + 1] = np.log(10.0 ** rng.uniform(-1, 3))
+    v, jac = fit.model_avar_jacobian(taus, p, n_gm, use_rw, use_q)
+    k = 1 + int(use_q) + int(use_rw)
+    gms = tuple((float(np.exp(p[k + 2 * i])), float(np.exp(p[k + 2 * i + 1])))
+                for i in range(n_gm))
+    ref = fit._model_avar(taus, float(np.exp(p[1])) if use_q else 0.0, float(np.exp(p[0])),
+                          float(np.exp(p[k - 1])) if use_rw else 0.0, gms)
+    np.testing.assert_allclose(v, ref, rtol=1e-12)
+    h = 1e-6
+    for i in range(n_par):
+        e = np.zeros(n_par)
+        e[i] = h
+        fd = (fit.model_avar_jacobian(taus, p + e, n_gm, use_rw, use_q)[0]
+              - fit.model_avar_jacobian(taus, p - e, n_gm, use_rw, use_q)[0]) / (2 * h)
+        np.testing.assert_allclose(jac[:, i], fd, rtol=1e-6, atol=1e-6 * np.max(np.abs(v)))

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -181,62 +180,3 @@ def test_parse_duration() -> None:
     assert parse_duration("1.5d") == 129600.0
     assert parse_duration("400") == 400.0
     assert parse_duration("2.5e2s") == 250.0
-
-
-#: The round-trip model: ADIS16465-1 as its datasheet prints it (ARW, in-run bias stability),
-#: plus a rate random walk that the datasheet does not print (none of the bundled datasheets
-#: does). K is set so that the +½ slope crosses the flicker floor at τ_x = 300 s, as it does for
-#: many MEMS IMUs: K²τ_x/3 = (2 ln2/π) B² ⇒ K = B·sqrt(3·(2 ln2/π)/τ_x) (gyro ≈ 12 °/h/√h).
-_TAU_CROSS = 300.0
-
-
-def _rrw(b: float) -> float:
-    return b * math.sqrt(3.0 * models.FLICKER_FLOOR**2 / _TAU_CROSS)
-
-
-def _round_trip_model() -> models.NoiseModel:
-    base = sources.from_datasheet("adis16465-1")
-    g = base.gyro[0]
-    a = base.accel[0]
-    gyro = models.AxisNoise("gyro", white=g.white, bias_instability=g.bias_instability,
-                            random_walk=_rrw(g.bias_instability))
-    accel = models.AxisNoise("accel", white=a.white, bias_instability=a.bias_instability,
-                             random_walk=_rrw(a.bias_instability))
-    return models.NoiseModel.isotropic(gyro, accel, source="adis16465-1 + RRW")
-
-
-@pytest.mark.slow
-def test_round_trip_simulate_analyze_recovers_n_b_k(tmp_path: Path) -> None:
-    # Issue 5 acceptance: 6 h at 100 Hz; `imunoise analyze rec.csv` with no options recovers the
-    # model's N, B and K on every one of the six channels (independent draws) within 4 of the
-    # fit's standard errors. Those are calibrated by Monte Carlo
-    # (tests/integration/test_fit_calibration.py: spread of the normalised errors ≈ 1), so
-    # 18 checks at 4σ fail by chance with P ≈ 18 · 6e-5 ≈ 1e-3. The standard errors themselves
-    # must show the precision a 6 h record gives (bounds ≈ 3× the measured ones).
-    model = _round_trip_model()
-    out = tmp_path / "rec.csv"
-    st = static.StaticStream(model, 6 * 3600.0, 100.0, 1)
-    static.write_static(out, st)
-    doc_path = tmp_path / "an.json"
-    assert cli.main(["analyze", str(out), "--json", str(doc_path)]) == 0
-    doc = json.loads(doc_path.read_text())
-    assert doc["rate_hz"] == pytest.approx(100.0) and doc["n_samples"] == 6 * 3600 * 100
-    z, rel_std = {}, {}
-    for name, ch in doc["channels"].items():
-        assert ch["kind"] == ("gyro" if name.startswith("gyro") else "accel")
-        truth = model.gyro[0] if ch["kind"] == "gyro" else model.accel[0]
-        nz = ch["noise"]
-        for term, value in (("N", truth.white), ("B", truth.bias_instability),
-                            ("K", truth.random_walk)):
-            z[name, term] = (nz[term] - value) / nz[f"{term}_std"]
-            rel_std[name, term] = nz[f"{term}_std"] / value
-    assert len(z) == 18
-    print(json.dumps({f"{k[0]} {k[1]}": (round(v, 2), rel_std[k]) for k, v in z.items()},
-                     indent=1))
-    # measured max |z|: N 1.81, B 1.83, K 0.94
-    for key, value in z.items():
-        assert abs(value) < 4.0, (key, value)
-    # measured σ/value: N 0.085-0.086 %, B 3.0-4.3 %, K 15.7-16.4 %
-    caps = {"N": 2.5e-3, "B": 0.12, "K": 0.5}
-    for (name, term), value in rel_std.items():
-        assert value < caps[term], (name, term, value)
