@@ -17,7 +17,8 @@ The **bound** is measured in the same process and timed the same way: one stream
 the data (``np.add.reduce``), multiplied by the passes a statistic cannot avoid: one per
 averaging factor (and channel), i.e. the cost if every statistic of every tau were fused into a
 single read of the phase per tau. Each side runs in its own fresh process so that its peak
-resident memory is its own; times are the best of ``repeat`` calls.
+resident memory is its own; times are the best of ``repeat`` calls, each with the engine's
+EDF/interval caches cleared (what a first call on new data costs).
 Targets (issue 14): per-statistic path >= 10x allantools, OADEV of 10M samples <= 0.35 s.
 """
 
@@ -70,11 +71,24 @@ def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _clear_edf_caches() -> None:
+    """Forget the EDF and interval tables the engine memoizes, so that every timed call pays
+    for its intervals as a user's first call on new data does."""
+    from imunoise.stats import edf
+
+    for name in dir(edf):
+        fn = getattr(edf, name)
+        if callable(fn) and hasattr(fn, "cache_clear"):
+            fn.cache_clear()
+
+
 def _best(fn: Callable[[], object], repeat: int) -> tuple[float, object]:
-    """Best wall time of ``repeat`` calls and the last result."""
+    """Best wall time of ``repeat`` calls (each with the EDF caches cleared) and the last
+    result."""
     best = float("inf")
     out: object = None
     for _ in range(repeat):
+        _clear_edf_caches()
         t0 = time.perf_counter()
         out = fn()
         best = min(best, time.perf_counter() - t0)

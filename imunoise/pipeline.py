@@ -43,6 +43,8 @@ def allan_document(rec: Any, aset: allan.AllanSet) -> dict[str, Any]:
         for res in aset:
             block: dict[str, Any] = res.channel(j)
             block["unit"] = stat_unit(res.stat, rec.units[j])
+            if res.noise_id:  # how α was identified at each τ: acf, b1, b1+rn or carried
+                block["noise_id"] = [str(row[j]) for row in res.noise_id]
             stats[res.stat] = block
         channels[name] = {"kind": rec.kinds[j], "unit": rec.units[j], "stats": stats}
     first = next(iter(aset))
@@ -53,6 +55,7 @@ def allan_document(rec: Any, aset: allan.AllanSet) -> dict[str, Any]:
         "n_samples": rec.n_samples,
         "confidence": first.confidence,
         "edf_model": first.edf_model,
+        "mode": first.mode,
         "warnings": list(rec.warnings),
         "channels": channels,
     }
@@ -169,13 +172,18 @@ def analyze(rec: Any, stats: Iterable[str] = ("oadev",), taus: str | int | Seque
             np.ndarray = "octave", confidence: float = 0.683, fit_stat: str = "oadev",
             max_gm: int = 3,
             progress: Callable[[float], None] | None = None,
-            edf: str = "greenhall", spectrum: bool = True) -> Analysis:
+            edf: str | None = None, spectrum: bool = True, mode: str | None = None,
+            tmp_dir: str | None = None) -> Analysis:
     """Characterize every channel of a recording.
 
     Parameters
     ----------
-    rec : Recording
-        A loaded recording (:func:`imunoise.recording.load` / ``from_array``), SI units.
+    rec : Recording or ChunkedRecording
+        A loaded recording (:func:`imunoise.recording.load` / ``from_array``), SI units; a
+        :class:`~imunoise.recording.chunked.ChunkedRecording` (``load(..., stream=True)``) is
+        analysed in passes over its chunks with bounded memory
+        (:func:`imunoise.stats.streaming.deviations_chunked`,
+        :func:`imunoise.stats.spectrum.welch_chunks`): the same results to round-off.
     stats : iterable of str
         Statistics to compute (``fit_stat`` is always added).
     taus, confidence
@@ -186,8 +194,14 @@ def analyze(rec: Any, stats: Iterable[str] = ("oadev",), taus: str | int | Seque
         Most Gauss-Markov terms of the filter model.
     progress : callable, optional
         Completed fraction 0..1 (the Allan part is 0..0.8, the fits 0.8..1).
-    edf : {"greenhall", "sampled"}
-        EDF model of the intervals (see :func:`imunoise.stats.deviations.deviations`).
+    edf : {"greenhall", "sampled", "spectral"}, optional
+        EDF model of the intervals (see :func:`imunoise.stats.deviations.deviations`);
+        None: the default of :func:`~imunoise.stats.deviations.deviations`.
+    mode : str, optional
+        Passed to :func:`~imunoise.stats.deviations.deviations` as ``mode=`` when given.
+    tmp_dir : str, optional
+        ChunkedRecording only: directory of the temporary phase files (8 bytes per sample and
+        channel; default the system temporary directory).
     spectrum : bool
         Also compute the one-sided Welch PSD of every channel (default segment, Hann, 50 %
         overlap, over the gap-free segments) and the white density of its flat part
@@ -206,8 +220,22 @@ def analyze(rec: Any, stats: Iterable[str] = ("oadev",), taus: str | int | Seque
         if progress is not None:
             progress(0.8 * f)
 
-    aset = allan.deviations(rec.data, rec.rate_hz, names, taus=taus, confidence=confidence,
-                            progress=allan_progress, segments=segments, edf=edf)
+    extra: dict[str, Any] = {}
+    if edf is not None:
+        extra["edf"] = edf
+    if mode is not None:
+        extra["mode"] = mode
+    if _is_chunked(rec):
+        from imunoise.stats.streaming import deviations_chunked
+
+        aset = deviations_chunked(rec.chunks, rec.n_samples, rec.n_channels, rec.rate_hz,
+                                  names, taus=taus, confidence=confidence,
+                                  progress=allan_progress, segments=segments, tmp_dir=tmp_dir,
+                                  **extra)
+    else:
+        aset = allan.deviations(rec.data, rec.rate_hz, names, taus=taus,
+                                confidence=confidence, progress=allan_progress,
+                                segments=segments, **extra)
     res = aset[fs]
     chans = []
     for j, name in enumerate(rec.names):
@@ -222,12 +250,23 @@ def analyze(rec: Any, stats: Iterable[str] = ("oadev",), taus: str | int | Seque
     return Analysis(rec, aset, fs, tuple(chans), sp, dens)
 
 
+def _is_chunked(rec: Any) -> bool:
+    """Whether ``rec`` is a ChunkedRecording (samples by chunks, no ``data`` array)."""
+    from imunoise.recording.chunked import ChunkedRecording
+
+    return isinstance(rec, ChunkedRecording)
+
+
 def _spectrum(rec: Any, confidence: float) -> tuple[spec.Spectrum | None,
                                                      tuple[spec.DensityEstimate | None, ...]]:
     longest = max(b - a for a, b in rec.segments)
     if longest < spec.MIN_SEGMENT:
         return None, ()
-    sp = spec.welch(rec.data, rec.rate_hz, segments=rec.segments)
+    if _is_chunked(rec):
+        sp = spec.welch_chunks(rec.chunks, rec.n_samples, rec.n_channels, rec.rate_hz,
+                               segments=rec.segments)
+    else:
+        sp = spec.welch(rec.data, rec.rate_hz, segments=rec.segments)
     dens: list[spec.DensityEstimate | None] = []
     for j in range(rec.n_channels):
         try:

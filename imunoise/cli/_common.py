@@ -50,8 +50,16 @@ def add_loader_options(p: argparse.ArgumentParser) -> None:
                                    "when the bag has several)")
 
 
+#: ``--stream`` choices and what :func:`imunoise.recording.load` is given for each.
+STREAM_CHOICES: dict[str, bool | str] = {"auto": "auto", "yes": True, "no": False}
+
+
 def load_from_args(args: argparse.Namespace) -> Any:
-    """Load the recording named by ``args.recording`` (or the bundled example)."""
+    """Load the recording named by ``args.recording`` (or the bundled example).
+
+    A command that can analyse a recording larger than memory has a ``--stream`` option
+    (``args.stream``); the others always get an in-memory :class:`~imunoise.recording.Recording`.
+    """
     from imunoise import recording
     from imunoise.recording.options import index_or_name, parse_columns, parse_pairs
 
@@ -67,6 +75,7 @@ def load_from_args(args: argparse.Namespace) -> Any:
             units=parse_pairs(args.units, "--units") or None,
             kinds=parse_pairs(args.kinds, "--kinds") or None,
             gaps=args.gaps, topic=getattr(args, "topic", None) or None,
+            stream=STREAM_CHOICES[getattr(args, "stream", None) or "no"],
         )
 
 
@@ -149,7 +158,12 @@ def add_stat_options(p: argparse.ArgumentParser, default_stats: str) -> None:
                         "seconds t1,t2,..")
     p.add_argument("--confidence", type=float, default=0.683,
                    help="two-sided confidence level of the intervals (default 0.683)")
-    p.add_argument("--edf", choices=("greenhall", "sampled"), default="greenhall",
-                   help="EDF model of the intervals: greenhall (as Stable32, default) or "
-                        "sampled (exact for rate data: phase points are exact samples)")
+    p.add_argument("--edf", choices=("greenhall", "sampled", "spectral"), default=None,
+                   help="EDF model of the intervals (default: the mode's): greenhall (as "
+                        "Stable32), sampled (Greenhall's sums for exactly sampled phase) or "
+                        "spectral (exact for rate data with the identified noise profile)")
+    p.add_argument("--mode", choices=("imu", "stable32"), default="imu",
+                   help="interval model: imu (default; honest for IMU rate data: spectral EDF, "
+                        "exact distribution at few terms, noise type only where the data "
+                        "resolve it) or stable32 (reproduces Stable32's tables)")
     p.add_argument("--json", metavar="OUT", help="also write the result as JSON (- = stdout)")

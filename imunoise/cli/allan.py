@@ -57,7 +57,8 @@ def _cmd_allan(args: argparse.Namespace) -> int:
               file=sys.stderr)
     aset = allan.deviations(rec.data, rec.rate_hz, stats, taus=taus,
                             confidence=args.confidence, progress=progress,
-                            segments=segments if len(segments) > 1 else None, edf=args.edf)
+                            segments=segments if len(segments) > 1 else None, edf=args.edf,
+                            mode=args.mode)
     if args.json:
         write_json(allan_document(rec, aset), args.json)
     if args.json != "-":

@@ -1,4 +1,8 @@
-"""``imunoise analyze``: Allan family and noise terms of every channel, JSON, Kalibr, report."""
+"""``imunoise analyze``: Allan family and noise terms of every channel, JSON, Kalibr, report.
+
+Several recordings (``imunoise analyze A B C ...``, or one with ``--out-dir``): see
+:mod:`imunoise.cli.analyze_many`.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +11,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from imunoise.cli import analyze_many
 from imunoise.cli._common import (
+    STREAM_CHOICES,
     add_loader_options,
     add_stat_options,
     load_from_args,
@@ -58,14 +64,35 @@ def _print_noise(an: Any, out: Any) -> None:
             print(f"  warning: {w}", file=out)
 
 
+def _many(args: argparse.Namespace) -> bool:
+    """Whether the command analyses a batch: several recordings, or a batch option given."""
+    return (len(args.recording) > 1 or bool(args.out_dir) or bool(args.dask_scheduler)
+            or args.each_kalibr or args.each_report)
+
+
 def _cmd_analyze(args: argparse.Namespace) -> int:
+    if _many(args):
+        from imunoise.cli import analyze_many
+
+        return analyze_many.run(args)
+    args.recording = args.recording[0] if args.recording else None
+    rec = load_from_args(args)
+    try:
+        return _analyze_one(args, rec)
+    finally:
+        rec_close = getattr(rec, "close", None)  # a streamed recording's spool files
+        if rec_close is not None:
+            rec_close()
+
+
+def _analyze_one(args: argparse.Namespace, rec: Any) -> int:
     from imunoise import pipeline as analysis
 
-    rec = load_from_args(args)
     stats = [s.strip().lower() for s in args.stats.split(",") if s.strip()]
     big = rec.n_samples * rec.n_channels > 2_000_000
     an = analysis.analyze(rec, stats, taus=parse_taus(args.taus), confidence=args.confidence,
                           fit_stat=args.fit_stat, edf=args.edf,
+                          mode=getattr(args, "mode", None),
                           progress=progress_printer("analyze") if big else None)
     if args.json:
         write_json(an.to_dict(), args.json)
@@ -91,15 +118,24 @@ def add_parser(sub: Any) -> None:
                                        "noise terms (five-term fit, read-out, filter model)",
                        description="Load, compute the Allan family and fit the noise terms of "
                                    "every channel.")
-    z.add_argument("recording", nargs="?",
-                   help="recording file (CSV/TSV/text, .npy, .npz, or a ROS bag: .bag, .mcap, "
-                        ".db3 or a ROS2 bag directory, see --topic; default: bundled example)")
+    z.add_argument("recording", nargs="*",
+                   help="recording file(s) (CSV/TSV/text, .npy, .npz, or a ROS bag: .bag, "
+                        ".mcap, .db3 or a ROS2 bag directory, see --topic; default: bundled "
+                        "example); several: each analysed with the same options, a summary "
+                        "table, --report the comparison report")
     add_loader_options(z)
     add_stat_options(z, "oadev")
     z.add_argument("--fit-stat", default="oadev", choices=("oadev", "adev", "totdev"),
                    help="the statistic the noise terms are fitted to (default oadev)")
     z.add_argument("--kalibr", metavar="IMU_YAML", help="also write Kalibr's imu.yaml")
-    z.add_argument("--report", metavar="HTML", help="also write the interactive HTML report")
+    z.add_argument("--report", metavar="HTML", help="also write the interactive HTML report "
+                                                    "(several recordings: the comparison "
+                                                    "report)")
     z.add_argument("--datasheet", metavar="NAME",
                    help="overlay this datasheet's figures in the report for comparison")
+    z.add_argument("--stream", choices=tuple(STREAM_CHOICES), default="auto",
+                   help="read the recording in chunks with bounded memory: auto (default: when "
+                        "its float64 samples would exceed 512 MiB and the format streams: "
+                        ".npy and text), yes, no")
+    analyze_many.add_options(z)
     z.set_defaults(func=_cmd_analyze)

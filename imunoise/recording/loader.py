@@ -81,7 +81,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from numbers import Integral, Real
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
 
@@ -107,6 +107,9 @@ from imunoise.recording.units import (
     supported,
     unit_family,
 )
+
+if TYPE_CHECKING:
+    from imunoise.recording.chunked import ChunkedRecording
 
 __all__ = ["ACCEL_UNITS", "DEFAULT_LIMITS", "GAP_FACTOR", "GYRO_UNITS", "KINDS", "SI_UNITS",
            "TIME_UNITS", "ReadLimits", "Recording", "RecordingWarning", "TopicInfo",
@@ -243,13 +246,40 @@ def example_path() -> Path:
     return Path(str(resources.files("imunoise").joinpath("data", "example_static.csv")))
 
 
+@overload
 def load(path: str | os.PathLike[str], *, rate: float | None = None,
          time_column: str | int | None = None, time_unit: str | None = None,
          columns: Sequence[str | int] | None = None, gyro_unit: str | None = None,
          accel_unit: str | None = None, units: Mapping[str, str] | None = None,
          kinds: Mapping[str, str] | None = None, gaps: str = "refuse",
          min_samples: int = 16, limits: ReadLimits | None = None,
-         topic: str | None = None) -> Recording:
+         topic: str | None = None, stream: Literal[False] = False,
+         memory_limit: int = ..., spool_dir: str | os.PathLike[str] | None = None) -> Recording:
+    ...
+
+
+@overload
+def load(path: str | os.PathLike[str], *, rate: float | None = None,
+         time_column: str | int | None = None, time_unit: str | None = None,
+         columns: Sequence[str | int] | None = None, gyro_unit: str | None = None,
+         accel_unit: str | None = None, units: Mapping[str, str] | None = None,
+         kinds: Mapping[str, str] | None = None, gaps: str = "refuse",
+         min_samples: int = 16, limits: ReadLimits | None = None,
+         topic: str | None = None, stream: bool | str,
+         memory_limit: int = ..., spool_dir: str | os.PathLike[str] | None = None
+         ) -> Recording | ChunkedRecording:
+    ...
+
+
+def load(path: str | os.PathLike[str], *, rate: float | None = None,
+         time_column: str | int | None = None, time_unit: str | None = None,
+         columns: Sequence[str | int] | None = None, gyro_unit: str | None = None,
+         accel_unit: str | None = None, units: Mapping[str, str] | None = None,
+         kinds: Mapping[str, str] | None = None, gaps: str = "refuse",
+         min_samples: int = 16, limits: ReadLimits | None = None,
+         topic: str | None = None, stream: bool | str = False,
+         memory_limit: int = 512 << 20, spool_dir: str | os.PathLike[str] | None = None
+         ) -> Recording | ChunkedRecording:
     """Load a static IMU recording, convert it to SI and validate it.
 
     Parameters
@@ -292,10 +322,22 @@ def load(path: str | os.PathLike[str], *, rate: float | None = None,
     topic : str, optional
         ROS bags only: the ``sensor_msgs/msg/Imu`` topic to read; needed when the bag has
         several (the error lists them with their message counts).
+    stream : bool or "auto"
+        False (default): read everything into a :class:`Recording`. True: return a
+        :class:`~imunoise.recording.chunked.ChunkedRecording` (a ``.npy`` or text file, checked
+        in streaming passes with the same rules and messages; its samples are read chunk by
+        chunk; ROS bags, ``.npz`` and gzip-compressed ``.npy`` are refused: they are read
+        whole). ``"auto"``: a ChunkedRecording when the float64 samples would exceed
+        ``memory_limit`` (:func:`~imunoise.recording.chunked.estimate_bytes`) and the format
+        streams, else a Recording.
+    memory_limit : int
+        Bytes of float64 samples above which ``stream="auto"`` streams, B (default 512 MiB).
+    spool_dir : str or PathLike, optional
+        Streaming only: directory of the temporary spool (text samples, time column).
 
     Returns
     -------
-    Recording
+    Recording or ChunkedRecording
         Channels in rad/s and m/s², time in s from the first sample.
 
     Raises
@@ -310,6 +352,17 @@ def load(path: str | os.PathLike[str], *, rate: float | None = None,
         Fewer than ``min_samples`` samples.
     """
     label = Path(os.fspath(path)).name
+    if stream not in (False, True, "auto"):
+        raise RecordingError(f"{label}: stream must be False, True or 'auto', got {stream!r}")
+    if stream:
+        from imunoise.recording import chunked as _chunked
+
+        if stream is True or (gaps != "fill" and _chunked.streamable(path)
+                              and _chunked.estimate_bytes(path) > memory_limit):
+            return _chunked.open_chunked(
+                path, rate=rate, time_column=time_column, time_unit=time_unit, columns=columns,
+                gyro_unit=gyro_unit, accel_unit=accel_unit, units=units, kinds=kinds, gaps=gaps,
+                min_samples=min_samples, limits=limits, topic=topic, spool_dir=spool_dir)
     _check_options(label, rate, gaps, min_samples, gyro_unit, accel_unit, time_unit, kinds)
     if limits is not None and not isinstance(limits, ReadLimits):
         raise RecordingError(f"{label}: limits must be a ReadLimits, got {type(limits).__name__}")
@@ -363,10 +416,91 @@ def _check_options(label: str, rate: float | None, gaps: str, min_samples: int,
             raise RecordingError(f"{label}: kinds[{name!r}] = {kind!r}; use one of {KINDS}")
 
 
+@dataclass(frozen=True)
+class _Columns:
+    """What the header and the options decide before any data row is read (shared by the
+    in-memory and the streamed reader, :mod:`imunoise.recording.chunked`)."""
+
+    names: list[str]
+    tcol: int | None
+    chans: list[int]
+    kinds: list[str]
+    units: list[str]
+    factors: list[float]
+    t_factor: float
+    infer: bool  # integer stamps without any unit: infer it
+
+    @property
+    def used(self) -> list[int]:
+        """File columns to read: the time column (if any) first, then the channels."""
+        return ([self.tcol] if self.tcol is not None else []) + self.chans
+
+    @property
+    def tname(self) -> str:
+        """Name of the time column (the first column's when there is none)."""
+        return self.names[self.tcol or 0]
+
+
 def _load(reader: _textio.Reader, label: str, rate: float | None, time_column: str | int | None,
           time_unit: str | None, columns: Sequence[str | int] | None, gyro_unit: str | None,
           accel_unit: str | None, units: Mapping[str, str] | None,
           kinds: Mapping[str, str] | None, gaps: str, min_samples: int) -> Recording:
+    plan = _plan_columns(reader, label, rate, time_column, time_unit, columns, gyro_unit,
+                         accel_unit, units, kinds)
+    names, tcol, chans = plan.names, plan.tcol, plan.chans
+    ch_kinds, ch_units, factors = plan.kinds, plan.units, plan.factors
+    t_factor, infer = plan.t_factor, plan.infer
+    used = plan.used
+    t_raw, data, exact, line_of = reader.read(
+        used, 0 if tcol is not None and (t_factor < 1 or infer) else None, lambda j: names[j],
+        split_first=tcol is not None)
+
+    def where(row: int) -> str:
+        return f"{reader.word} {line_of(row)}"
+
+    if data.shape[0] == 0:
+        raise RecordingError(f"{label} has no data rows")
+    warns: list[str] = []
+    if (gyro_unit and "gyro" not in ch_kinds) or (accel_unit and "accel" not in ch_kinds):
+        warns.append(_no_kind_warning(label, names, chans, ch_kinds))
+    if t_raw is not None:
+        _checks.check_finite(t_raw[:, None], [names[tcol or 0]], label, where, "time column")
+        if infer:
+            found = integer_time_unit(exact if exact is not None else t_raw, label,
+                                      names[tcol or 0])
+            if found is not None:
+                t_factor = parse_unit(found[0], "time")[1]
+                warns.append(found[1])
+    _checks.check_finite(data, [names[j] for j in chans], label, where)
+    _check_count(data.shape[0], min_samples, label)
+    for i, f in enumerate(factors):
+        if f != 1.0:
+            data[:, i] *= f
+    time = None
+    segments: tuple[tuple[int, int], ...] = ()
+    if t_raw is not None:
+        if exact is not None:
+            raw = (exact - exact[0]).astype(np.float64)
+        else:
+            raw = t_raw - t_raw[0]
+        rate, time, data, segments = _check_time(raw, float(round(1.0 / t_factor)), data, rate,
+                                                 gaps, label, where, names[tcol or 0], warns)
+    return _finish(data, float(rate or 0), [names[j] for j in chans], ch_kinds, ch_units, time,
+                   warns, label, segments, 4)
+
+
+def _no_kind_warning(label: str, names: list[str], chans: list[int], ch_kinds: list[str]) -> str:
+    return (f"{label}: a gyro_unit/accel_unit was given but no channel is of that kind "
+            f"(kinds: {dict(zip([names[j] for j in chans], ch_kinds, strict=True))}); "
+            "set kinds= if the names are not recognised")
+
+
+def _plan_columns(reader: _textio.Reader, label: str, rate: float | None,
+                  time_column: str | int | None, time_unit: str | None,
+                  columns: Sequence[str | int] | None, gyro_unit: str | None,
+                  accel_unit: str | None, units: Mapping[str, str] | None,
+                  kinds: Mapping[str, str] | None) -> _Columns:
+    """The time column, channels, kinds, units and SI factors decided by header and options."""
     names, header_units = _textio.split_name_unit(reader.fields)
     fields = reader.fields
 
@@ -437,45 +571,7 @@ def _load(reader: _textio.Reader, label: str, rate: float | None, time_column: s
         if t_header is not None:
             agree(label, names[tcol], "time", t_header, unit_of.get(tcol), "units")
         agree(label, names[tcol], "time", t_unit, time_unit, "time_unit", source)
-    used = ([tcol] if tcol is not None else []) + chans
-    t_raw, data, exact, line_of = reader.read(
-        used, 0 if tcol is not None and (t_factor < 1 or infer) else None, lambda j: names[j],
-        split_first=tcol is not None)
-
-    def where(row: int) -> str:
-        return f"{reader.word} {line_of(row)}"
-
-    if data.shape[0] == 0:
-        raise RecordingError(f"{label} has no data rows")
-    warns: list[str] = []
-    if (gyro_unit and "gyro" not in ch_kinds) or (accel_unit and "accel" not in ch_kinds):
-        warns.append(f"{label}: a gyro_unit/accel_unit was given but no channel is of that kind "
-                     f"(kinds: {dict(zip([names[j] for j in chans], ch_kinds, strict=True))}); "
-                     "set kinds= if the names are not recognised")
-    if t_raw is not None:
-        _checks.check_finite(t_raw[:, None], [names[tcol or 0]], label, where, "time column")
-        if infer:
-            found = integer_time_unit(exact if exact is not None else t_raw, label,
-                                      names[tcol or 0])
-            if found is not None:
-                t_factor = parse_unit(found[0], "time")[1]
-                warns.append(found[1])
-    _checks.check_finite(data, [names[j] for j in chans], label, where)
-    _check_count(data.shape[0], min_samples, label)
-    for i, f in enumerate(factors):
-        if f != 1.0:
-            data[:, i] *= f
-    time = None
-    segments: tuple[tuple[int, int], ...] = ()
-    if t_raw is not None:
-        if exact is not None:
-            raw = (exact - exact[0]).astype(np.float64)
-        else:
-            raw = t_raw - t_raw[0]
-        rate, time, data, segments = _check_time(raw, float(round(1.0 / t_factor)), data, rate,
-                                                 gaps, label, where, names[tcol or 0], warns)
-    return _finish(data, float(rate or 0), [names[j] for j in chans], ch_kinds, ch_units, time,
-                   warns, label, segments, 4)
+    return _Columns(names, tcol, chans, ch_kinds, ch_units, factors, t_factor, infer)
 
 
 def _check_count(n: int, min_samples: int, label: str) -> None:
@@ -522,11 +618,16 @@ def integer_time_unit(stamps: np.ndarray, label: str, name: str) -> tuple[str, s
         ints = stamps.astype(np.int64)
     if ints.size < 2:
         return None
-    step = float(np.median(np.diff(ints)))
+    return _integer_unit(float(np.median(np.diff(ints))), int(ints[0]), label, name)
+
+
+def _integer_unit(step: float, first_stamp: int, label: str,
+                  name: str) -> tuple[str, str] | None:
+    """:func:`integer_time_unit` from the median interval and the first stamp (ticks)."""
     if not step > 0:
         return None
     lo, hi = STAMP_RATE_RANGE
-    first = abs(float(ints[0]))
+    first = abs(float(first_stamp))
     rates = {u: ticks / step for u, ticks in _TICKS}
     epoch = [u for u, ticks in _TICKS if _EPOCH_RANGE_S[0] <= first / ticks <= _EPOCH_RANGE_S[1]]
     plausible = [u for u, _ in _TICKS if lo <= rates[u] < hi
@@ -540,7 +641,7 @@ def integer_time_unit(stamps: np.ndarray, label: str, name: str) -> tuple[str, s
         if unit not in plausible:
             raise RecordingError(
                 f"{head}: they look like Unix time in {_UNIT_WORDS[unit]} (first "
-                f"{int(ints[0])}), but the median interval {shown} {unit} would be "
+                f"{int(first_stamp)}), but the median interval {shown} {unit} would be "
                 f"{rates[unit]:.6g} Hz, outside {lo:g} Hz .. {hi:g} Hz for an IMU{ask}")
         why = f"Unix time in {_UNIT_WORDS[unit]}"
     elif len(plausible) == 1:
@@ -609,38 +710,19 @@ def _check_time(raw: np.ndarray, ticks: float, data: np.ndarray, rate: float | N
     if bad.size:
         i = int(bad[0]) + 1
         dup = int(np.count_nonzero(dt[bad] == 0))
-        raise RecordingError(
-            f"{label} {where(i)}: timestamp {t[i]:.9g} s (from the first sample) is not after "
-            f"the previous one ({where(i - 1)}, {t[i - 1]:.9g} s); {bad.size} interval(s) of "
-            f"{tname!r} are not increasing ({dup} duplicate, {bad.size - dup} backwards)")
+        raise _order_error(label, where, tname, i, float(t[i]), float(t[i - 1]), int(bad.size),
+                           dup)
     step = float(np.median(dt))
-    est = 1.0 / step
-    if rate is None:
-        rate = est
-    elif abs(rate * step - 1.0) > 0.01:
-        warns.append(f"{label}: rate={rate:g} Hz disagrees with the timestamps (median interval "
-                     f"{step:.6g} s, i.e. {est:.6g} Hz) by {abs(rate * step - 1) * 100:.1f} %; "
-                     f"using rate={rate:g} Hz")
-    if not 1e-3 <= est <= 1e6:
-        warns.append(f"{label}: the timestamps give {est:.6g} Hz, implausible for an IMU; check "
-                     "time_unit or the time column")
+    rate = _rate_warnings(rate, step, label, warns)
     gap = np.flatnonzero(dt > GAP_FACTOR * step)
     if not gap.size:
         return rate, t, data, ()
-    big = int(gap[np.argmax(dt[gap])])
-    summary = (f"{gap.size} gap(s) (intervals > {GAP_FACTOR} x the median {step:.6g} s, i.e. "
-               f"dropped samples); largest {dt[big]:.6g} s before {where(big + 1)} "
-               f"(t={t[big + 1]:.6g} s)")
-    if gap.size > 1:
-        summary += "; at " + ", ".join(f"{where(int(g) + 1)} ({dt[g]:.6g} s)"
-                                       for g in gap[:5]) + (", ..." if gap.size > 5 else "")
+    big = int(np.argmax(dt[gap]))
+    summary = _gap_summary(gap, dt[gap], float(t[gap[big] + 1]), big, step, where)
     if gaps == "refuse":
-        raise RecordingError(f"{label}: {summary}. Pass gaps='split' (CLI --gaps split) to "
-                             "pool statistics over the gap-free segments, or gaps='fill' "
-                             "(--gaps fill) to insert linearly interpolated samples")
+        raise _gap_refusal(label, summary)
     if gaps == "split":
-        cuts = [0, *(int(g) + 1 for g in gap), t.size]
-        segs = tuple((a, b) for a, b in itertools.pairwise(cuts))
+        segs = _split_segments(gap, t.size)
         warns.append(f"{label}: {summary}; split into {len(segs)} segments")
         return rate, t, data, segs
     missing = np.rint(dt[gap] / step).astype(np.int64) - 1
@@ -658,6 +740,56 @@ def _check_time(raw: np.ndarray, ticks: float, data: np.ndarray, rate: float | N
         filled[:, i] = np.interp(t_new, t, data[:, i])
     warns.append(f"{label}: {summary}; inserted {n_new} linearly interpolated sample(s)")
     return rate, t_new, filled, ()
+
+
+def _order_error(label: str, where: Callable[[int], str], tname: str, i: int, t_i: float,
+                 t_prev: float, n_bad: int, dup: int) -> RecordingError:
+    """The error for the first non-increasing timestamp (row ``i``, 0-based)."""
+    return RecordingError(
+        f"{label} {where(i)}: timestamp {t_i:.9g} s (from the first sample) is not after "
+        f"the previous one ({where(i - 1)}, {t_prev:.9g} s); {n_bad} interval(s) of "
+        f"{tname!r} are not increasing ({dup} duplicate, {n_bad - dup} backwards)")
+
+
+def _rate_warnings(rate: float | None, step: float, label: str, warns: list[str]) -> float:
+    """The sample rate from the option or the median interval ``step`` (s), with warnings."""
+    est = 1.0 / step
+    if rate is None:
+        rate = est
+    elif abs(rate * step - 1.0) > 0.01:
+        warns.append(f"{label}: rate={rate:g} Hz disagrees with the timestamps (median interval "
+                     f"{step:.6g} s, i.e. {est:.6g} Hz) by {abs(rate * step - 1) * 100:.1f} %; "
+                     f"using rate={rate:g} Hz")
+    if not 1e-3 <= est <= 1e6:
+        warns.append(f"{label}: the timestamps give {est:.6g} Hz, implausible for an IMU; check "
+                     "time_unit or the time column")
+    return rate
+
+
+def _gap_summary(gap: np.ndarray, dt_gap: np.ndarray, t_after_big: float, big: int,
+                 step: float, where: Callable[[int], str]) -> str:
+    """The description of the gaps: ``gap`` (interval indices), their lengths ``dt_gap`` (s),
+    the index ``big`` (into ``gap``) of the largest and the time after it (s)."""
+    g_big = int(gap[big])
+    summary = (f"{gap.size} gap(s) (intervals > {GAP_FACTOR} x the median {step:.6g} s, i.e. "
+               f"dropped samples); largest {dt_gap[big]:.6g} s before {where(g_big + 1)} "
+               f"(t={t_after_big:.6g} s)")
+    if gap.size > 1:
+        summary += "; at " + ", ".join(f"{where(int(g) + 1)} ({d:.6g} s)"
+                                       for g, d in zip(gap[:5], dt_gap[:5], strict=True)
+                                       ) + (", ..." if gap.size > 5 else "")
+    return summary
+
+
+def _gap_refusal(label: str, summary: str) -> RecordingError:
+    return RecordingError(f"{label}: {summary}. Pass gaps='split' (CLI --gaps split) to "
+                          "pool statistics over the gap-free segments, or gaps='fill' "
+                          "(--gaps fill) to insert linearly interpolated samples")
+
+
+def _split_segments(gap: np.ndarray, n: int) -> tuple[tuple[int, int], ...]:
+    cuts = [0, *(int(g) + 1 for g in gap), n]
+    return tuple((a, b) for a, b in itertools.pairwise(cuts))
 
 
 def _finish(data: np.ndarray, rate: float, names: list[str], kinds: list[str], units: list[str],

@@ -29,8 +29,8 @@ import numpy as np
 from imunoise.errors import RecordingError
 from imunoise.recording.limits import ReadLimits, format_bytes, refuse
 
-__all__ = ["MAX_DIMS", "MAX_HEADER_BYTES", "NpyHeader", "parse_header", "read_header",
-           "read_npy"]
+__all__ = ["MAX_DIMS", "MAX_HEADER_BYTES", "NpyHeader", "check_header", "parse_header",
+           "read_header", "read_npy"]
 
 MAGIC: bytes = b"\x93NUMPY"
 #: Largest accepted header (the dict text), bytes.
@@ -289,6 +289,21 @@ def read_npy(stream: BinaryIO, label: str, limits: ReadLimits, available: int | 
         The array (backed by the bytes read), of the declared shape and order.
     """
     head = read_header(stream, label)
+    check_header(head, label, limits, available, budget)
+    nbytes = head.nbytes
+    data = _read_exactly(stream, nbytes, known=available is not None)
+    if len(data) < nbytes:
+        raise RecordingError(f"{label}: truncated .npy data: the header declares shape "
+                             f"{head.shape} ({nbytes} bytes) but only {len(data)} follow")
+    arr = np.frombuffer(data, dtype=head.dtype, count=math.prod(head.shape))
+    return arr.reshape(head.shape, order="F" if head.fortran_order else "C")
+
+
+def check_header(head: NpyHeader, label: str, limits: ReadLimits, available: int | None = None,
+                 budget: int | None = None) -> None:
+    """Refuse a header whose declared data pass ``limits`` (bytes, rows, columns) or, when
+    ``available`` (bytes of the file from the magic on) is known, the file's size; arguments as
+    for :func:`read_npy`. Nothing is read."""
     nbytes = head.nbytes
     room = limits.max_bytes if budget is None else budget
     if nbytes > room:
@@ -308,9 +323,3 @@ def read_npy(stream: BinaryIO, label: str, limits: ReadLimits, available: int | 
         raise RecordingError(f"{label}: truncated .npy file: the header declares shape "
                              f"{head.shape} ({nbytes} bytes of data) but the file holds "
                              f"{max(available - head.header_bytes, 0)}")
-    data = _read_exactly(stream, nbytes, known=available is not None)
-    if len(data) < nbytes:
-        raise RecordingError(f"{label}: truncated .npy data: the header declares shape "
-                             f"{head.shape} ({nbytes} bytes) but only {len(data)} follow")
-    arr = np.frombuffer(data, dtype=head.dtype, count=math.prod(head.shape))
-    return arr.reshape(head.shape, order="F" if head.fortran_order else "C")

@@ -34,6 +34,7 @@ from imunoise.service.dispatch import Dispatcher
 from imunoise.service.openapi import complete as complete_openapi
 from imunoise.service.reads import HotReads, health_json
 from imunoise.service.routes import (
+    batches,
     datasheets,
     docs,
     jobs,
@@ -52,6 +53,8 @@ _log = logging.getLogger("imunoise.service")
 
 #: Paths with the upload budget (``max_upload_mb``); every other body has ``max_json_kb``.
 UPLOAD_PATHS: tuple[str, ...] = ("/recordings", "/navigations")
+#: The batch upload: its own budget (``max_batch_mb``, all files together).
+BATCH_PATH = "/batches"
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -81,8 +84,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # then the hot reads (plain GETs answered without the router)
     app.add_middleware(HotReads, state=app.state)
     upload = (settings.max_upload_bytes, "IMUNOISE_MAX_UPLOAD_MB")
+    budgets = {p: upload for p in UPLOAD_PATHS}
+    budgets[BATCH_PATH] = (settings.max_batch_bytes, "IMUNOISE_MAX_BATCH_MB")
     app.add_middleware(BodyLimit, limit=settings.max_json_bytes, setting="IMUNOISE_MAX_JSON_KB",
-                       per_path={p: upload for p in UPLOAD_PATHS})
+                       per_path=budgets)
     app.add_middleware(RequireToken, token=settings.api_token)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins),
@@ -119,8 +124,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return Response(health_json(request.app.state.store, request.app.state.executor),
                         media_type="application/json")
 
-    for router in (recordings.router, navigations.router, jobs.router, datasheets.router,
-                   process_noise.router, pages.router, docs.router):
+    for router in (recordings.router, batches.router, navigations.router, jobs.router,
+                   datasheets.router, process_noise.router, pages.router, docs.router):
         app.include_router(router)
 
     def openapi() -> dict[str, Any]:

@@ -7,6 +7,8 @@
 * :class:`DaskExecutor` — sends jobs to a dask.distributed cluster (``--dask ADDRESS``). The
   task gets the validated recording's bytes and returns the result files; this process writes
   them and the database, so the cluster's workers need no shared disk and never touch SQLite.
+  A batch is one task per member (:func:`~imunoise.service.worker.remote_member`, spread over
+  the cluster's workers) and one that gathers their outcomes.
 
 Both keep the job's state in the database up to date; a job that was queued or running when
 the server stopped is re-submitted on start (``submit(..., force=True)``).
@@ -23,6 +25,8 @@ import threading
 import time
 from typing import Any, Protocol
 
+from imunoise.errors import ImunoiseError
+from imunoise.service.batchjob import finish as finish_batch
 from imunoise.service.navjob import NAV_RESULT_FILES
 from imunoise.service.store import Store, new_id
 from imunoise.service.worker import (
@@ -33,7 +37,9 @@ from imunoise.service.worker import (
     ResultWriteError,
     local_job,
     navigation_analysis,
+    remote_gather,
     remote_job,
+    remote_member,
     remote_navigation,
     write_results,
 )
@@ -274,6 +280,7 @@ class DaskExecutor:
         self.client = Client(address, timeout="10s", set_as_default=False)
         self._lock = threading.Lock()
         self._pending: dict[str, Any] = {}  # job id → its future (None until sent)
+        self._members: dict[str, list[dict[str, Any]]] = {}  # batch job id → members sent
         self._work: queue.Queue[tuple[str, Any, Any] | None] = queue.Queue()
         self._closing = False
         self._failures = _Failures(store)
@@ -329,7 +336,10 @@ class DaskExecutor:
     def _send(self, job_id: str, rec_id: str) -> None:
         key = f"imunoise-{job_id}-{new_id()[:8]}"
         try:
-            if self.store.subject_kind(rec_id) == "navigation":
+            kind = self.store.subject_kind(rec_id)
+            if kind == "batch":
+                fut, blob = self._send_batch(job_id, rec_id, key)
+            elif kind == "navigation":
                 plan = self.store.recording_options(rec_id)
                 idir = self.store.input_dir(rec_id)
                 inputs = {p.name: p.read_bytes() for p in sorted(idir.iterdir()) if p.is_file()}
@@ -352,11 +362,63 @@ class DaskExecutor:
             self._pending[job_id] = (fut, blob)
         fut.add_done_callback(lambda f: self._work.put(("done", job_id, (rec_id, f))))
 
+    def _send_batch(self, job_id: str, batch_id: str, key: str) -> tuple[Any, Any]:
+        """Submit one task per member still queued and the task gathering their outcomes;
+        returns (the gathering future, a list of the members' futures and data)."""
+        plan = self.store.recording_options(batch_id)
+        todo = []
+        for m in plan.get("members", []):
+            job = self.store.get_job(m["job_id"])
+            if job is not None and job["status"] in ("queued", "running"):
+                todo.append(m)
+        blobs = self.client.scatter([self.store.data_path(m["id"]).read_bytes() for m in todo],
+                                    hash=False) if todo else []
+        futs = [self.client.submit(remote_member, m["job_id"], blob, plan.get("analysis"),
+                                   pure=False, retries=0, key=f"{key}-m{k}")
+                for k, (m, blob) in enumerate(zip(todo, blobs, strict=True))]
+        self.store.start_job(job_id)
+        done = [0]
+
+        def member_done(_: Any) -> None:  # (on the client's event loop)
+            done[0] += 1
+            self._work.put(("event", job_id, {"job": job_id,
+                                              "progress": 0.99 * done[0] / len(futs)}))
+        for f in futs:
+            f.add_done_callback(member_done)
+        gather = self.client.submit(remote_gather, *futs, pure=False, retries=0, key=key)
+        with self._lock:
+            self._members[job_id] = todo
+        return gather, [*futs, *blobs]
+
+    def _record_batch(self, job_id: str, batch_id: str, out: dict[str, Any],
+                      todo: list[dict[str, Any]]) -> None:
+        """Write each member's results and outcome, then the batch's comparison."""
+        for m, res in zip(todo, out.get("members", []), strict=True):
+            if res.get("status") == "succeeded":
+                self.store.start_job(m["job_id"])  # in case the "started" event was lost
+                try:
+                    write_results(self.store, m["id"], res["files"], RESULT_FILES)
+                except ResultWriteError as err:
+                    self.store.finish_job(m["job_id"], "failed", str(err))
+                else:
+                    self.store.finish_job(m["job_id"], "succeeded")
+            else:
+                self.store.finish_job(m["job_id"], "failed", str(res.get("error")))
+        try:
+            finish_batch(self.store, batch_id)
+        except ImunoiseError as err:
+            self._failures.fail(job_id, str(err))
+        else:
+            self.store.finish_job(job_id, "succeeded")
+
     def _record(self, job_id: str, arg: tuple[str, Any]) -> None:
         rec_id, fut = arg
         with self._lock:
             entry = self._pending.pop(job_id, None)
-        if fut.status == "finished":
+            todo = self._members.pop(job_id, [])
+        if fut.status == "finished" and self.store.subject_kind(rec_id) == "batch":
+            self._record_batch(job_id, rec_id, fut.result(), todo)
+        elif fut.status == "finished":
             out = fut.result()
             if out.get("status") == "succeeded":
                 self.store.start_job(job_id)  # in case the "started" event was lost
@@ -383,7 +445,8 @@ class DaskExecutor:
                 msg = f"dask task failed: {name}: {exc}"
             self._failures.fail(job_id, msg)
         if entry:
-            for f in entry:
+            fut, data = entry
+            for f in (fut, *(data if isinstance(data, list) else [data])):
                 f.release()
 
     def shutdown(self) -> None:

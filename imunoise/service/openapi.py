@@ -7,7 +7,8 @@ here by :func:`complete`:
   the budgets while streaming): ``POST /recordings`` takes a multipart form with the ``file``
   and the loader options, or a raw body of a recording type with the options as query
   parameters; ``POST /navigations`` a multipart form with the drive's files, one noise source
-  and the options;
+  and the options; ``POST /batches`` a multipart form with several ``file`` fields and the
+  loader and analysis options;
 * the media types of the responses that are not JSON (the HTML reports, Kalibr's YAML, the
   trajectory CSV, the ``format`` choices of ``POST /process-noise``);
 * the error answers: every 4xx/5xx the service gives is ``{"detail": "..."}`` (a validation
@@ -37,9 +38,11 @@ _ERROR_SCHEMA: dict[str, Any] = {
 #: What each error status means in this API.
 ERRORS: dict[int, str] = {
     401: "a bearer token is required (IMUNOISE_API_TOKEN is set) and was missing or wrong",
-    404: "no such recording, job, datasheet or result",
-    409: "the analysis is queued, running or failed (the detail says which, with the error)",
-    413: "the body is larger than its budget (IMUNOISE_MAX_UPLOAD_MB / IMUNOISE_MAX_JSON_KB)",
+    404: "no such recording, navigation, batch, job, datasheet or result",
+    409: "the analysis (navigation, batch) is queued, running or failed (the detail says "
+         "which, with the error)",
+    413: "the body is larger than its budget (IMUNOISE_MAX_UPLOAD_MB / IMUNOISE_MAX_JSON_KB / "
+         "IMUNOISE_MAX_BATCH_MB; a batch's file: IMUNOISE_MAX_UPLOAD_MB)",
     415: "the upload is not a recording type (CSV/TSV/TXT/DAT, NPY/NPZ, ROS bag, optionally .gz)",
     422: "the request or the file's content is invalid (the loader's message: line, column)",
     500: "an internal error (logged on the server; the answer says nothing more)",
@@ -63,6 +66,10 @@ _OPERATIONS: dict[tuple[str, str], tuple[int, ...]] = {
     ("delete", "/navigations/{nav_id}"): (401, 404, 409, 500, 503, 507),
     ("get", "/navigations/{nav_id}/report"): (404, 409, 500),
     ("get", "/navigations/{nav_id}/traj.csv"): (404, 409, 500),
+    ("post", "/batches"): (*_WRITE, 415, 503),
+    ("get", "/batches/{batch_id}"): (404, 500),
+    ("delete", "/batches/{batch_id}"): (401, 404, 409, 500, 503, 507),
+    ("get", "/batches/{batch_id}/report"): (404, 409, 500),
 }
 
 _MEDIA: dict[tuple[str, str], dict[str, Any]] = {
@@ -74,6 +81,8 @@ _MEDIA: dict[tuple[str, str], dict[str, Any]] = {
         "text/html": {"schema": {"type": "string"}}},
     ("get", "/navigations/{nav_id}/traj.csv"): {
         "text/csv": {"schema": {"type": "string"}}},
+    ("get", "/batches/{batch_id}/report"): {
+        "text/html": {"schema": {"type": "string"}}},
     ("post", "/process-noise"): {
         "application/json": {"schema": {"type": "object"}},
         "application/yaml": {"schema": {"type": "string"},
@@ -139,6 +148,29 @@ def _navigation_body() -> dict[str, Any]:
                 "type": "object", "properties": fields}}}}
 
 
+def _batch_body(upload_options: tuple[str, ...]) -> dict[str, Any]:
+    """The multipart form of ``POST /batches`` (:mod:`imunoise.service.routes.batches`)."""
+    from imunoise.service.batchjob import ANALYSIS_FIELDS
+
+    fields: dict[str, Any] = {
+        "file": {"type": "array", "items": {"type": "string", "format": "binary"},
+                 "description": "the recordings: one 'file' field each (the name's suffix "
+                                "gives the type), at most IMUNOISE_MAX_BATCH_FILES"}}
+    for name in upload_options:
+        if name != "name":
+            fields[name] = {"type": "string",
+                            "description": f"loader option {name!r} of every file (as the "
+                                           f"CLI option --{name.replace('_', '-')})"}
+    for name, text in ANALYSIS_FIELDS.items():
+        fields[name] = {"type": "string", "description": f"analysis option of every file: "
+                                                         f"{text}"}
+    fields["name"] = {"type": "string", "description": "the batch's display name"}
+    return {"required": True,
+            "description": "the recordings and the options applied to all of them",
+            "content": {"multipart/form-data": {"schema": {
+                "type": "object", "required": ["file"], "properties": fields}}}}
+
+
 def complete(schema: dict[str, Any], upload_options: tuple[str, ...]) -> dict[str, Any]:
     """``schema`` (FastAPI's) with the upload body, media types and error answers added.
 
@@ -176,6 +208,9 @@ def complete(schema: dict[str, Any], upload_options: tuple[str, ...]) -> dict[st
     nav = paths.get("/navigations", {}).get("post")
     if nav is not None:
         nav["requestBody"] = _navigation_body()
+    batch = paths.get("/batches", {}).get("post")
+    if batch is not None:
+        batch["requestBody"] = _batch_body(upload_options)
     # (FastAPI's default validation-error schema is not what the service sends)
     for name in ("HTTPValidationError", "ValidationError"):
         schemas.pop(name, None)

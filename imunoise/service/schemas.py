@@ -6,8 +6,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-__all__ = ["MAX_SPEC_DEPTH", "MAX_SPEC_ITEMS", "MAX_SPEC_STRING", "Created", "Health", "Job",
-           "ProcessNoiseRequest", "RecordingInfo", "check_spec_size"]
+__all__ = ["MAX_SPEC_DEPTH", "MAX_SPEC_ITEMS", "MAX_SPEC_STRING", "BatchCreated", "BatchInfo",
+           "BatchMember", "Created", "Health", "Job", "ProcessNoiseRequest", "RecordingInfo",
+           "check_spec_size"]
 
 #: Longest string (a value such as "0.15 °/√h", a name or a key) in a request spec, characters.
 MAX_SPEC_STRING: int = 200
@@ -62,13 +63,14 @@ class Created(BaseModel):
 
 
 class Job(BaseModel):
-    """State of a job: an analysis (of ``recording_id``) or a navigation run (of
-    ``navigation_id``)."""
+    """State of a job: an analysis (of ``recording_id``), a navigation run (of
+    ``navigation_id``) or a batch (of ``batch_id``: the analyses of its recordings)."""
 
     id: str
-    kind: Literal["analysis", "navigation"] = "analysis"
+    kind: Literal["analysis", "navigation", "batch"] = "analysis"
     recording_id: str | None = None
     navigation_id: str | None = None
+    batch_id: str | None = None
     status: Literal["queued", "running", "succeeded", "failed"]
     progress: float = Field(ge=0.0, le=1.0)
     error: str | None = None
@@ -96,6 +98,49 @@ class NavigationInfo(BaseModel):
                                                               "until the job has succeeded)")
     failure_reason: str | None = None
     summary: dict[str, Any] | None = None
+
+
+class BatchCreated(BaseModel):
+    """A stored batch: its id, its job's id and its recordings (ordinary stored recordings,
+    in upload order)."""
+
+    id: str
+    job_id: str
+    recordings: list[Created] = Field(description="each recording's id and its own job's id")
+
+
+class BatchMember(BaseModel):
+    """One recording of a batch: its id (``/recordings/{id}`` serves it), its name, its own
+    analysis job and, once that has succeeded, the five-term N, B, K of every channel."""
+
+    model_config = ConfigDict(extra="allow")
+
+    index: int
+    id: str
+    name: str
+    status: Literal["queued", "running", "succeeded", "failed", "deleted"]
+    error: str | None = None
+    job: Job | None = None
+    summary: dict[str, Any] | None = Field(
+        default=None, description="channel -> {kind, unit, N, N_std, B, B_std, K, K_std (SI: "
+                                  "U/sqrt(Hz), U, U/sqrt(s)), display: {term: {value, std, "
+                                  "unit}} in datasheet units}")
+
+
+class BatchInfo(BaseModel):
+    """A batch: the loader and analysis options applied to all its recordings, its job and
+    its recordings (``GET /batches/{id}``; the list leaves out the members' summaries)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    id: str
+    name: str
+    created: float
+    options: dict[str, Any] = Field(description="loader: the loader options; analysis: the "
+                                                "analysis options")
+    job: Job | None = None
+    n_recordings: int
+    recordings: list[BatchMember] = Field(default_factory=list)
 
 
 class RecordingInfo(BaseModel):

@@ -74,6 +74,15 @@ class Settings:
         Server processes answering requests on one socket (``IMUNOISE_PROCESSES``, default
         the number of CPUs, at most 4). One of them runs the jobs; see
         :mod:`imunoise.service.dispatch`.
+    max_batch_files : int
+        Most recordings in one ``POST /batches`` (``IMUNOISE_MAX_BATCH_FILES``, default 64).
+    max_batch_mb : float
+        Largest ``POST /batches`` body, all files together, MiB (``IMUNOISE_MAX_BATCH_MB``,
+        default 4096); each file is also held to ``max_upload_mb``.
+    stream_above_mb : float
+        An upload whose float64 samples would take more than this, MiB, is validated, stored
+        and analysed chunk by chunk with bounded memory (``.npy`` and text uploads;
+        ``IMUNOISE_STREAM_ABOVE_MB``, default 512).
     """
 
     data_dir: Path = field(default_factory=lambda: Path("imunoise-data"))
@@ -90,6 +99,19 @@ class Settings:
     max_rows: int = 100_000_000
     max_form_bytes: int = 4096
     processes: int = 1
+    max_batch_files: int = 64
+    max_batch_mb: float = 4096.0
+    stream_above_mb: float = 512.0
+
+    @property
+    def stream_above_bytes(self) -> int:
+        """``stream_above_mb`` in bytes."""
+        return int(self.stream_above_mb * MIB)
+
+    @property
+    def max_batch_bytes(self) -> int:
+        """``max_batch_mb`` in bytes."""
+        return int(self.max_batch_mb * MIB)
 
     @property
     def max_upload_bytes(self) -> int:
@@ -134,6 +156,9 @@ class Settings:
             job_timeout=_env_float("IMUNOISE_JOB_TIMEOUT", 3600.0),
             max_attempts=int(_env_float("IMUNOISE_MAX_ATTEMPTS", 3)),
             processes=int(_env_float("IMUNOISE_PROCESSES", default_processes())),
+            max_batch_files=int(_env_float("IMUNOISE_MAX_BATCH_FILES", 64)),
+            max_batch_mb=_env_float("IMUNOISE_MAX_BATCH_MB", 4096.0),
+            stream_above_mb=_env_float("IMUNOISE_STREAM_ABOVE_MB", 512.0),
         )
         clean = {k: v for k, v in overrides.items() if v is not None}
         if "data_dir" in clean:

@@ -56,11 +56,22 @@ CREATE INDEX IF NOT EXISTS jobs_recording ON jobs(recording_id);
 """
 
 #: What a row of the ``recordings`` table is: an uploaded static recording (its job is an
-#: analysis) or a navigation run's uploaded inputs (its job runs the filter). Added to data
-#: directories of earlier versions by :meth:`Store.__init__` (every old row a recording).
-SUBJECT_KINDS = ("recording", "navigation")
+#: analysis), a navigation run's uploaded inputs (its job runs the filter) or a batch of
+#: recordings (its job analyses every member and compares them). Added to data directories of
+#: earlier versions by :meth:`Store.__init__` (every old row a recording).
+SUBJECT_KINDS = ("recording", "navigation", "batch")
 #: The job kind of each subject kind.
-JOB_KINDS = {"recording": "analysis", "navigation": "navigation"}
+JOB_KINDS = {"recording": "analysis", "navigation": "navigation", "batch": "batch"}
+#: The ``batch`` column of a batch member's row: the id of its batch (NULL otherwise). A
+#: member's job is run by its batch's job, never dispatched on its own.
+_MEMBER = "recordings.batch IS NOT NULL"
+#: A member job whose batch has no unfinished job any more (it failed, or gave up).
+_ORPHAN_MEMBER_JOBS = """
+    UPDATE jobs SET status='failed', finished=?, error=? WHERE status IN ('queued', 'running')
+    AND recording_id IN (SELECT r.id FROM recordings r WHERE r.batch IS NOT NULL AND NOT EXISTS
+        (SELECT 1 FROM jobs b WHERE b.recording_id = r.batch
+         AND b.status IN ('queued', 'running')))
+"""
 
 
 def new_id() -> str:
@@ -147,20 +158,23 @@ class Store:
         con.executescript(_SCHEMA)
         self._migrate(con)
 
-    @staticmethod
-    def _migrate(con: sqlite3.Connection) -> None:
-        """Add the ``kind`` column to a database of an earlier version (idempotent; several
-        server processes may start at once, hence the transaction and the second look)."""
-        def has_kind() -> bool:
-            return any(r["name"] == "kind" for r in
-                       con.execute("PRAGMA table_info(recordings)").fetchall())
-        if has_kind():
+    #: Columns added after the first version, with their definitions.
+    _ADDED_COLUMNS = (("kind", "TEXT NOT NULL DEFAULT 'recording'"), ("batch", "TEXT"))
+
+    @classmethod
+    def _migrate(cls, con: sqlite3.Connection) -> None:
+        """Add the ``kind`` and ``batch`` columns to a database of an earlier version
+        (idempotent; several server processes may start at once, hence the transaction and
+        the second look)."""
+        def missing() -> list[tuple[str, str]]:
+            have = {r["name"] for r in con.execute("PRAGMA table_info(recordings)").fetchall()}
+            return [(n, d) for n, d in cls._ADDED_COLUMNS if n not in have]
+        if not missing():
             return
         con.execute("BEGIN IMMEDIATE")
         try:
-            if not has_kind():
-                con.execute("ALTER TABLE recordings ADD COLUMN kind TEXT NOT NULL "
-                            "DEFAULT 'recording'")
+            for name, definition in missing():
+                con.execute(f"ALTER TABLE recordings ADD COLUMN {name} {definition}")
             con.execute("COMMIT")
         except BaseException:
             con.execute("ROLLBACK")
@@ -275,6 +289,43 @@ class Store:
             con.execute("INSERT INTO jobs (id, recording_id, status, created) VALUES "
                         "(?, ?, 'queued', ?)", (job_id, rec_id, now))
 
+    def add_batch(self, batch_id: str, name: str, meta: dict[str, Any], plan: dict[str, Any],
+                  job_id: str, members: list[dict[str, Any]]) -> None:
+        """Insert a batch, its members and their queued jobs in one transaction.
+
+        Parameters
+        ----------
+        batch_id, name, meta, plan, job_id
+            The batch's row (``plan`` in its options column) and its job.
+        members : list of dict
+            Per member ``{"id", "name", "upload", "meta", "options", "job_id"}``: an ordinary
+            recording row (marked with the batch's id) and its job, which only the batch's
+            job runs.
+        """
+        now = time.time()
+        with self.connect() as con:
+            con.execute("INSERT INTO recordings (id, name, created, upload, meta, options, kind) "
+                        "VALUES (?, ?, ?, ?, ?, ?, 'batch')",
+                        (batch_id, name, now, str(self.result_dir(batch_id)),
+                         json.dumps(meta, allow_nan=False), json.dumps(plan)))
+            con.execute("INSERT INTO jobs (id, recording_id, status, created) VALUES "
+                        "(?, ?, 'queued', ?)", (job_id, batch_id, now))
+            for k, m in enumerate(members):
+                created = now - 1e-6 * (k + 1)  # (listed newest first: in upload order)
+                con.execute("INSERT INTO recordings (id, name, created, upload, meta, options, "
+                            "kind, batch) VALUES (?, ?, ?, ?, ?, ?, 'recording', ?)",
+                            (m["id"], m["name"], created, m["upload"],
+                             json.dumps(m["meta"], allow_nan=False), json.dumps(m["options"]),
+                             batch_id))
+                con.execute("INSERT INTO jobs (id, recording_id, status, created) VALUES "
+                            "(?, ?, 'queued', ?)", (m["job_id"], m["id"], created))
+
+    def batch_of(self, rec_id: str) -> str | None:
+        """The batch a recording belongs to (None: none, or no such recording)."""
+        row = self._con().execute("SELECT batch FROM recordings WHERE id = ?",
+                                  (rec_id,)).fetchone()
+        return None if row is None or row["batch"] is None else str(row["batch"])
+
     def _recording(self, row: sqlite3.Row) -> dict[str, Any]:
         job = self._con().execute(
             "SELECT jobs.*, ? AS kind FROM jobs WHERE recording_id = ? ORDER BY created DESC "
@@ -291,7 +342,7 @@ class Store:
         return None if row is None else self._recording(row)
 
     def subject_kind(self, rec_id: str) -> str | None:
-        """``"recording"`` or ``"navigation"`` (None: no such row)."""
+        """``"recording"``, ``"navigation"`` or ``"batch"`` (None: no such row)."""
         row = self._con().execute("SELECT kind FROM recordings WHERE id = ?",
                                   (rec_id,)).fetchone()
         return None if row is None else str(row["kind"])
@@ -355,7 +406,8 @@ class Store:
     def remove_files(self, rec_id: str, upload: Path | None = None) -> None:
         """Remove a recording's stored files (upload, validated copy, results; a navigation's
         input directory); never raises for a file that is already gone."""
-        for p in (upload, self.data_path(rec_id)):
+        data = self.data_path(rec_id)  # (and the samples of one stored streamed, .npy)
+        for p in (upload, data, data.with_suffix(".npy")):
             if p is not None and not p.is_dir():
                 p.unlink(missing_ok=True)
         shutil.rmtree(self.input_dir(rec_id), ignore_errors=True)
@@ -367,7 +419,7 @@ class Store:
         """A job's JSON document; ``kind`` (or the row's ``kind`` column) is its subject's:
         an analysis job names its ``recording_id``, a navigation job its ``navigation_id``."""
         subject = kind or (row["kind"] if "kind" in row.keys() else "recording")
-        key = "navigation_id" if subject == "navigation" else "recording_id"
+        key = {"navigation": "navigation_id", "batch": "batch_id"}.get(subject, "recording_id")
         return {"id": row["id"], "kind": JOB_KINDS.get(subject, "analysis"),
                 key: row["recording_id"], "status": row["status"],
                 "progress": row["progress"], "error": row["error"], "created": row["created"],
@@ -382,9 +434,10 @@ class Store:
         return None if row is None else self._job(row)
 
     def count_active(self) -> int:
-        """Jobs queued or running."""
+        """Jobs queued or running (a batch counts once: its members' jobs are its own)."""
         return int(self._con().execute(
-            "SELECT COUNT(*) FROM jobs WHERE status IN ('queued', 'running')").fetchone()[0])
+            "SELECT COUNT(*) FROM jobs JOIN recordings ON recordings.id = jobs.recording_id "
+            f"WHERE jobs.status IN ('queued', 'running') AND NOT {_MEMBER}").fetchone()[0])
 
     def unfinished_jobs(self) -> list[dict[str, Any]]:
         """Jobs that were queued or running (to re-run after a restart), oldest first."""
@@ -393,9 +446,12 @@ class Store:
         return [self._job(r) for r in rows]
 
     def queued_jobs(self) -> list[tuple[str, str]]:
-        """``(job id, recording id)`` of the queued jobs, oldest first."""
-        rows = self._con().execute("SELECT id, recording_id FROM jobs WHERE status = 'queued' "
-                                   "ORDER BY created").fetchall()
+        """``(job id, recording id)`` of the queued jobs, oldest first (not the jobs of batch
+        members: their batch's job runs them)."""
+        rows = self._con().execute(
+            "SELECT jobs.id, jobs.recording_id FROM jobs JOIN recordings ON recordings.id = "
+            f"jobs.recording_id WHERE jobs.status = 'queued' AND NOT {_MEMBER} "
+            "ORDER BY jobs.created").fetchall()
         return [(str(r[0]), str(r[1])) for r in rows]
 
     def recording_options(self, rec_id: str) -> dict[str, Any]:
@@ -444,26 +500,35 @@ class Store:
         if status not in ("succeeded", "failed"):
             raise ValueError(f"finish_job: {status!r} is not a final state")
         def finish(con: sqlite3.Connection) -> bool:
+            now = time.time()
             cur = con.execute(
                 "UPDATE jobs SET status=?, finished=?, error=?, progress=CASE WHEN ?='succeeded' "
                 "THEN 1.0 ELSE progress END WHERE id=? AND status IN ('queued', 'running')",
-                (status, time.time(), error, status, job_id))
+                (status, now, error, status, job_id))
+            con.execute(_ORPHAN_MEMBER_JOBS, (now, f"the batch's job ended before this "
+                                                  f"recording was analysed: {error}"))
             return cur.rowcount > 0
         return self._write("the job's status", finish)
 
     def requeue_unfinished(self, max_attempts: int) -> list[dict[str, Any]]:
         """After a restart: put the jobs that were queued or running back to queued and return
-        them, oldest first; a job that already started ``max_attempts`` times is failed instead
-        (a job that takes the server down with it must not do so forever)."""
+        them (not the batch members': their batch's job runs them; the returned documents
+        name the subject ``recording_id`` whatever its kind), oldest first; a job that
+        already started ``max_attempts`` times is failed instead (a job that takes the server
+        down with it must not do so forever), and so are the members of a batch so failed."""
         now = time.time()
         with self.connect() as con:
             con.execute("UPDATE jobs SET status='failed', finished=?, error=? WHERE status IN "
                         "('queued', 'running') AND attempts >= ?",
                         (now, f"gave up after {max_attempts} attempts: the server stopped while "
                               "this job was running each time", max_attempts))
+            con.execute(_ORPHAN_MEMBER_JOBS, (now, f"the batch's job gave up after "
+                                                  f"{max_attempts} attempts"))
             con.execute("UPDATE jobs SET status='queued', progress=0 WHERE status='running'")
-            rows = con.execute("SELECT * FROM jobs WHERE status='queued' "
-                               "ORDER BY created").fetchall()
+            rows = con.execute(
+                "SELECT jobs.* FROM jobs JOIN recordings ON "
+                "recordings.id = jobs.recording_id WHERE jobs.status='queued' AND NOT "
+                f"{_MEMBER} ORDER BY jobs.created").fetchall()
         return [self._job(r) for r in rows]
 
     def fail_if_unfinished(self, job_id: str, error: str) -> bool:
@@ -475,9 +540,11 @@ class Store:
             The database cannot record it (full disk, after retries).
         """
         def fail(con: sqlite3.Connection) -> bool:
+            now = time.time()
             cur = con.execute("UPDATE jobs SET status='failed', finished=?, error=? WHERE id=? "
                               "AND status IN ('queued', 'running')",
-                              (time.time(), error, job_id))
+                              (now, error, job_id))
+            con.execute(_ORPHAN_MEMBER_JOBS, (now, f"the batch's job failed: {error}"))
             return cur.rowcount > 0
         return self._write("the job's failure", fail)
 

@@ -26,14 +26,17 @@ from typing import Any
 
 import numpy as np
 
-from imunoise import pipeline as analysis
-from imunoise import recording, report
+import imunoise.pipeline  # (the forkserver pre-loads the analysis modules)
+import imunoise.report  # noqa: F401
+from imunoise import recording
 from imunoise.errors import ImunoiseError, InputError
 from imunoise.service.store import DiskFullError, Store, atomic_write, is_disk_full
 
 __all__ = ["EXIT_NO_SPACE", "EXIT_SKIPPED", "ResultWriteError", "analyze_files", "load_validated",
-           "local_job", "navigation_analysis", "remote_job", "remote_navigation", "run_job",
-           "save_validated", "write_results"]
+           "local_job", "navigation_analysis", "remote_gather", "remote_job", "remote_member",
+           "remote_navigation", "run_job", "save_validated", "streamed_samples_path",
+           "validated_bytes",
+           "write_results"]
 
 log = logging.getLogger("imunoise.worker")
 
@@ -49,7 +52,7 @@ EXIT_SKIPPED = 75
 _KINDS = {"analysis.json": "the analysis JSON (analysis.json)",
           "report.html": "the HTML report (report.html)",
           "kalibr.yaml": "Kalibr's imu.yaml (kalibr.yaml)",
-          "summary.json": "the navigation summary (summary.json)",
+          "summary.json": "the summary (summary.json)",
           "traj.csv": "the trajectory (traj.csv)"}
 
 
@@ -58,33 +61,81 @@ class ResultWriteError(ImunoiseError):
     file kind and why, without server paths."""
 
 
+def streamed_samples_path(path: Path) -> Path:
+    """Where :func:`save_validated` keeps the samples of a recording larger than memory: a plain
+    float64 ``.npy`` beside the metadata-only ``.npz`` at ``path``."""
+    return path.with_suffix(".npy")
+
+
 def save_validated(rec: Any, path: Path) -> None:
-    """Write a Recording (SI data and metadata) as a pickle-free .npz, atomically."""
+    """Write a Recording (SI data and metadata) as a pickle-free .npz, atomically.
+
+    A :class:`~imunoise.recording.ChunkedRecording` (an upload larger than memory) is written
+    chunk by chunk: its samples to :func:`streamed_samples_path` (a plain ``.npy``), the
+    ``.npz`` then holds only the metadata (``streamed`` set, ``data`` of shape (0, k)).
+    """
+    if isinstance(rec, recording.ChunkedRecording):
+        from imunoise.recording.chunked import write_npy
+
+        write_npy(rec, streamed_samples_path(path))
+        atomic_write(path, _npz_bytes(rec, np.zeros((0, rec.n_channels)), streamed=True))
+        return
+    atomic_write(path, validated_bytes(rec))
+
+
+def validated_bytes(rec: Any) -> bytes:
+    """A Recording (SI data and metadata) as the bytes of a pickle-free .npz (what
+    :func:`save_validated` writes and :func:`load_validated` reads)."""
+    return _npz_bytes(rec, np.asarray(rec.data))
+
+
+def _npz_bytes(rec: Any, data: np.ndarray, streamed: bool = False) -> bytes:
     import io
 
     buf = io.BytesIO()
-    np.savez(buf, data=np.asarray(rec.data), rate_hz=np.asarray(rec.rate_hz),
+    np.savez(buf, data=data, rate_hz=np.asarray(rec.rate_hz),
              names=np.asarray(rec.names, dtype=str), kinds=np.asarray(rec.kinds, dtype=str),
              units=np.asarray(rec.units, dtype=str),
              segments=np.asarray(rec.segments, dtype=np.int64).reshape(-1, 2),
-             warnings=np.asarray(rec.warnings, dtype=str), source=np.asarray(rec.source))
-    atomic_write(path, buf.getvalue())
+             warnings=np.asarray(rec.warnings, dtype=str), source=np.asarray(rec.source),
+             n_samples=np.asarray(rec.n_samples, dtype=np.int64),
+             streamed=np.asarray(streamed))
+    return buf.getvalue()
+
+
+def _close(rec: Any) -> None:
+    """Release a streamed recording's open file (an in-memory one has nothing to close)."""
+    close = getattr(rec, "close", None)
+    if close is not None:
+        close()
 
 
 def load_validated(src: Path | bytes) -> Any:
-    """Read a Recording written by :func:`save_validated` (a path or the file's bytes)."""
+    """Read a Recording written by :func:`save_validated` (a path or the file's bytes); a
+    recording stored streamed comes back as a :class:`~imunoise.recording.ChunkedRecording`
+    over its ``.npy`` (close it when done)."""
     import io
     import warnings
 
     with np.load(io.BytesIO(src) if isinstance(src, bytes) else src, allow_pickle=False) as z:
+        segs = tuple((int(a), int(b)) for a, b in z["segments"])
+        warns = tuple(str(w) for w in z["warnings"])
+        if "streamed" in z.files and bool(z["streamed"]):
+            if isinstance(src, bytes):
+                raise ImunoiseError("this recording is larger than memory: it is analysed "
+                                    "by the service's local executor only (not on dask)")
+            from imunoise.recording.chunked import from_npy
+
+            return from_npy(streamed_samples_path(src), rate_hz=float(z["rate_hz"]),
+                            names=list(z["names"]), kinds=list(z["kinds"]),
+                            units=list(z["units"]), warnings=warns, segments=segs,
+                            source=str(z["source"]), n_samples=int(z["n_samples"]))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the loader's warnings were kept in the file
             rec = recording.from_array(z["data"], float(z["rate_hz"]),
                                        names=list(z["names"]), kinds=list(z["kinds"]),
                                        units=list(z["units"]), source=str(z["source"]))
-        segs = tuple((int(a), int(b)) for a, b in z["segments"])
-        return dataclasses.replace(rec, segments=segs, warnings=tuple(str(w) for w in
-                                                                       z["warnings"]))
+        return dataclasses.replace(rec, segments=segs, warnings=warns)
 
 
 #: The result files of an analysis job, in the order they are written.
@@ -97,15 +148,10 @@ def analyze_files(rec: Any, progress: Callable[[float], None] | None = None
 
     ``kalibr.yaml`` is absent when the recording has no gyro/accel channel.
     """
-    an = analysis.analyze(rec, progress=progress)
-    files = {"analysis.json": json.dumps(an.to_dict(), allow_nan=False,
-                                         ensure_ascii=False).encode("utf-8"),
-             "report.html": report.render(an).encode("utf-8")}
-    try:
-        files["kalibr.yaml"] = analysis.kalibr_yaml(an).encode("utf-8")
-    except ImunoiseError:
-        pass  # no gyro/accel channel: no imu.yaml (the endpoint says so)
-    return files
+    from imunoise.service.batchjob import analysis_files
+
+    # (one implementation with the batch members' analyses, whose options may differ)
+    return analysis_files(rec, progress=progress)
 
 
 def _write_reason(exc: OSError, name: str) -> str:
@@ -215,11 +261,19 @@ def run_job(data_dir: str, job_id: str, rec_id: str) -> str:
                 log.debug("progress of job %s not recorded", job_id, exc_info=True)
 
         try:
-            if store.subject_kind(rec_id) == "navigation":
+            kind = store.subject_kind(rec_id)
+            if kind == "navigation":
                 _navigate(store, rec_id, _throttled(progress))
+            elif kind == "batch":
+                from imunoise.service import batchjob
+
+                batchjob.run_local(store, rec_id, _throttled(progress))
             else:
                 rec = load_validated(store.data_path(rec_id))
-                files = analyze_files(rec, _throttled(progress))
+                try:
+                    files = analyze_files(rec, _throttled(progress))
+                finally:
+                    _close(rec)
                 write_results(store, rec_id, files)  # all files or none; no temporaries left
         except OSError as exc:  # (a navigation writes its trajectory while it runs)
             store.finish_job(job_id, "failed", _write_reason(exc, "results") if
@@ -366,3 +420,31 @@ def remote_navigation(job_id: str, plan: dict[str, Any], inputs: dict[str, bytes
 
     return _remote(job_id, lambda progress: navjob.remote_files(
         plan, inputs, analysis_doc=analysis_doc, progress=progress))
+
+
+def remote_member(job_id: str, npz: bytes, options: dict[str, Any] | None = None, *,
+                  report: bool = True, kalibr: bool = True,
+                  datasheet: str | None = None) -> dict[str, Any]:
+    """One recording's analysis on a dask worker with a batch's options (see
+    :func:`remote_job`): the validated recording's .npz bytes and
+    :meth:`~imunoise.service.batchjob.AnalysisOptions.to_json` in, ``{"status": "succeeded",
+    "files": {...}}`` (:func:`imunoise.service.batchjob.analysis_files`) or ``{"status":
+    "failed", "error": ...}`` out. The job function of a batch member on the service's dask
+    executor and of ``imunoise analyze A B ... --dask-scheduler``; ``report`` and ``kalibr``
+    say which files besides ``analysis.json`` to make, ``datasheet`` names a datasheet whose
+    figures the report overlays."""
+    from imunoise.report import overlay_from_datasheet
+    from imunoise.service.batchjob import AnalysisOptions, analysis_files
+
+    def compute(progress: Callable[[float], None]) -> dict[str, bytes]:
+        overlay = overlay_from_datasheet(datasheet) if (report and datasheet) else None
+        return analysis_files(load_validated(npz), AnalysisOptions.from_json(options),
+                              report=report, kalibr=kalibr, overlay=overlay, progress=progress)
+
+    return _remote(job_id, compute)
+
+
+def remote_gather(*outcomes: dict[str, Any]) -> dict[str, Any]:
+    """The outcomes of a batch's :func:`remote_member` tasks as one task's result:
+    ``{"status": "succeeded", "members": [outcome, ...]}`` (in the members' order)."""
+    return {"status": "succeeded", "members": list(outcomes)}

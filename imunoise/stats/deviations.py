@@ -42,16 +42,18 @@ import numpy as np
 from imunoise.errors import InputError, InsufficientDataError
 from imunoise.stats import edf as C
 from imunoise.stats import kernels as K
-from imunoise.stats.noise_id import identify_noise
+from imunoise.stats.noise_id import IMU_ACF_MIN_POINTS, IMU_B1_MIN_AVERAGES, identify_noise
 
 __all__ = [
     "EDF_MODELS",
+    "MODES",
     "STATS",
     "AllanResult",
     "AllanSet",
     "averaging_factors",
     "deviation",
     "deviations",
+    "deviations_from_phases",
 ]
 
 #: Supported statistics, in display order.
@@ -115,6 +117,8 @@ class AllanResult:
         ``"carried"`` (copied from the nearest identified τ).
     edf_model : str
         ``"greenhall"`` or ``"sampled"`` (see :func:`deviations`).
+    mode : str
+        ``"imu"`` or ``"stable32"``: the interval model (see :func:`deviations`).
     """
 
     stat: str
@@ -131,6 +135,7 @@ class AllanResult:
     confidence: float
     noise_id: tuple[tuple[str, ...], ...] = field(default=())
     edf_model: str = "greenhall"
+    mode: str = "imu"
 
     @property
     def n_channels(self) -> int:
@@ -165,6 +170,7 @@ class AllanResult:
             "alpha": self.alpha.tolist(),
             "noise_id": [list(row) for row in self.noise_id],
             "edf_model": self.edf_model,
+            "mode": self.mode,
         }
 
 
@@ -343,7 +349,7 @@ def _check_stats(stats: Iterable[str]) -> tuple[str, ...]:
 
 def _channel_phase(col: np.ndarray, tau0: float, data_type: str, j: int) -> np.ndarray:
     if data_type == "rate":
-        x = K.phase_from_rate(col, tau0)
+        x = K.phase_from_rate_parallel(col, tau0)  # (bit for bit phase_from_rate)
     else:
         x = K.phase_detrended(col)
     return _checked_phase(x, col, j)
@@ -362,8 +368,25 @@ def _checked_phase(x: np.ndarray, col: np.ndarray, j: int) -> np.ndarray:
 # the computation
 
 
-#: EDF models: "greenhall" (Greenhall & Riley as Stable32) or "sampled" (phase exactly sampled).
-EDF_MODELS: tuple[str, ...] = ("greenhall", "sampled")
+#: EDF models: "greenhall" (Greenhall & Riley as Stable32), "sampled" (Greenhall's sums for
+#: exactly sampled phase) or "spectral" (exact for rate data with the identified α(τ) profile).
+EDF_MODELS: tuple[str, ...] = ("greenhall", "sampled", "spectral")
+#: Interval models: "imu" (honest for IMU rate data, the default) or "stable32" (as Stable32).
+MODES: tuple[str, ...] = ("imu", "stable32")
+
+
+def _resolve_model(mode: Any, edf: Any, data_type: str) -> tuple[str, str]:
+    """(mode, EDF model) after validation; ``edf=None`` is the mode's default for the data."""
+    if not isinstance(mode, str) or mode.strip().lower() not in MODES:
+        raise InputError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
+    md = mode.strip().lower()
+    if edf is None:
+        if md == "stable32" or data_type == "phase":
+            return md, "greenhall"
+        return md, "spectral"
+    if not isinstance(edf, str) or edf.strip().lower() not in EDF_MODELS:
+        raise InputError(f"edf: expected one of {', '.join(EDF_MODELS)} or None, got {edf!r}")
+    return md, edf.strip().lower()
 
 
 def _edf(stat: str, alpha: int, m: int, n_phase: int, model: str = "greenhall") -> float:
@@ -406,7 +429,7 @@ def deviations(data: Any, rate: float, stats: Iterable[str] = ("oadev",),
                data_type: str = "rate", confidence: float = 0.683,
                progress: Callable[[float], None] | None = None,
                segments: Sequence[tuple[int, int]] | None = None,
-               edf: str = "greenhall") -> AllanSet:
+               edf: str | None = None, mode: str = "imu") -> AllanSet:
     """Several deviation statistics of (N,) or (N, k) data, with confidence intervals.
 
     Parameters
@@ -432,25 +455,92 @@ def deviations(data: Any, rate: float, stats: Iterable[str] = ("oadev",),
         of squared differences and their counts are added over the segments (no difference
         spans a gap), the EDFs of independent segments add, and the noise is identified on the
         longest segment. The tau grid is that of the longest segment.
-    edf : {"greenhall", "sampled"}
-        EDF model of the intervals. ``"greenhall"`` (default) is Greenhall & Riley's algorithm
-        as Stable32 applies it: for ADEV/OADEV/HDEV/OHDEV at small m it models the phase points
-        as τ0-averages. ``"sampled"`` treats them as exact samples of the integrated rate,
-        which is what IMU rate data are: for white FM (ARW/VRW) at m = 1 it gives ~15 % fewer
-        degrees of freedom (664 instead of 782 for N = 1000) — the exact value, checked by
-        Monte Carlo in the tests. MDEV/TDEV/TOTDEV and the PM noises are the same in both.
+    edf : {"greenhall", "sampled", "spectral"} or None
+        EDF model of the intervals; None (default) is the mode's. ``"greenhall"`` is Greenhall
+        & Riley's algorithm as Stable32 applies it: for ADEV/OADEV/HDEV/OHDEV at small m it
+        models the phase points as τ0-averages. ``"sampled"`` treats them as exact samples of
+        the integrated rate, which is what IMU rate data are: for white FM (ARW/VRW) at m = 1
+        it gives ~15 % fewer degrees of freedom (664 instead of 782 for N = 1000; the exact
+        value 2M²/(3M − 1) = 666 for M = 999 terms) — checked by Monte Carlo in the tests.
+        MDEV/TDEV/TOTDEV and the PM noises are the same in both. ``"spectral"``
+        (:func:`imunoise.stats.edf.spectral_edf`) is exact for rate data whose spectrum the
+        identified α(τ) profile describes: one power law, or one that changes with τ (a
+        Gauss-Markov process, the crossings of ARW, bias instability and RRW), where a single
+        power law per τ gives up to 30 % too many degrees of freedom (TOTDEV keeps the SP1065
+        formula).
+    mode : {"imu", "stable32"}
+        ``"imu"`` (default): intervals that hold their confidence for IMU data —
+        for ``data_type="rate"`` the ``"spectral"`` EDF, and for every data type the robust
+        noise identification of :func:`imunoise.stats.noise_id.identify_noise` (lag-1 ACF only
+        with >= 256 points of x[::m], B1/R(n) only with >= 128 averages, otherwise the
+        verdict of the nearest reliably identified τ, method ``"carried"``). For
+        ``data_type="phase"`` the EDF stays Greenhall's (his model, τ0-averaged phase, is
+        the phase-data case); only the identification changes. The Monte Carlo coverage test
+        (tests/integration/test_interval_coverage.py) checks the rate case at every octave τ.
+        ``"stable32"``: Stable32 1.60's tables bit for bit (Greenhall EDF; lag-1 ACF down to 30
+        points, B1 down to 10 averages).
 
     Returns
     -------
     AllanSet
     """
     rate_hz, dtype, conf = _check_common(rate, data_type, confidence)
-    names = _check_stats(stats)
-    if edf not in EDF_MODELS:
-        raise InputError(f"edf: expected one of {', '.join(EDF_MODELS)}, got {edf!r}")
-    edf_model = edf
+    _check_stats(stats)
+    _resolve_model(mode, edf, dtype)
     x_all = _as_matrix(data)
     n, k = x_all.shape
+    segs = _segments(segments, n)
+    tau0 = 1.0 / rate_hz
+    # one segment (no gaps): every channel's phase at once, channels in parallel (bit-identical
+    # to the per-channel phase; costs one phase-sized array per channel, ~ the input's size)
+    phases = K.phases_all(x_all, tau0, dtype == "rate") if len(segs) == 1 and k > 1 else None
+
+    def phase_of(j: int, si: int) -> np.ndarray:
+        if phases is not None:
+            return _checked_phase(phases[j], x_all[:, j], j)
+        a, b = segs[si]
+        return _channel_phase(x_all[a:b, j], tau0, dtype, j)
+
+    return deviations_from_phases(phase_of, n, k, rate_hz, stats, taus, dtype, conf,
+                                  progress=progress, segments=segs, edf=edf, mode=mode)
+
+
+def deviations_from_phases(phase_of: Callable[[int, int], np.ndarray], n_rows: int,
+                           n_channels: int, rate: float, stats: Iterable[str] = ("oadev",),
+                           taus: str | int | Sequence[float] | np.ndarray = "octave",
+                           data_type: str = "rate", confidence: float = 0.683,
+                           progress: Callable[[float], None] | None = None,
+                           segments: Sequence[tuple[int, int]] | None = None,
+                           edf: str | None = None, mode: str = "imu") -> AllanSet:
+    """:func:`deviations` of data that are handed over one channel's phase at a time.
+
+    The engine behind :func:`deviations` and the larger-than-memory path
+    (:mod:`imunoise.stats.streaming`): only one channel's phase needs to be in memory at once.
+
+    Parameters
+    ----------
+    phase_of : callable (j, si) -> ndarray
+        The phase of channel ``j`` over segment ``si`` (float64, shape (b − a + 1,) for rate
+        data, (b − a,) for phase data, finite), built as :func:`deviations` builds it (the
+        compiled compensated running sum of :mod:`imunoise.stats.kernels`) so that both paths
+        agree bit for bit. Called once per channel and segment, channels in order.
+    n_rows, n_channels : int
+        Number of samples N and of channels k of the data.
+    rate, stats, taus, data_type, confidence, progress, segments, edf, mode
+        As for :func:`deviations`.
+    """
+    rate_hz, dtype, conf = _check_common(rate, data_type, confidence)
+    names = _check_stats(stats)
+    mode_name, edf_model = _resolve_model(mode, edf, dtype)
+    id_kw: dict[str, Any] = {}
+    if mode_name == "imu":
+        id_kw = {"acf_min_points": IMU_ACF_MIN_POINTS, "b1_min_averages": IMU_B1_MIN_AVERAGES,
+                 "anchor": True}
+    n, k = int(n_rows), int(n_channels)
+    if k < 1:
+        raise InputError("data: no channels (shape has k = 0)")
+    if n < 1:
+        raise InsufficientDataError("data: empty (N = 0 samples)")
     segs = _segments(segments, n)
     extra = 1 if dtype == "rate" else 0
     seg_phase = [b - a + extra for a, b in segs]
@@ -480,15 +570,9 @@ def deviations(data: Any, rate: float, stats: Iterable[str] = ("oadev",),
     alphas: dict[int, np.ndarray] = {dm: np.empty((id_ms[dm].size, k), np.int64) for dm in dmaxes}
     methods: dict[int, list[tuple[str, ...]]] = {dm: [] for dm in dmaxes}
     order = np.argsort(-all_ms)  # largest m first: balances the parallel work
-    # one segment (no gaps): every channel's phase at once, channels in parallel (bit-identical
-    # to the per-channel phase; costs one phase-sized array per channel, ~ the input's size)
-    phases = K.phases_all(x_all, tau0, dtype == "rate") if len(segs) == 1 and k > 1 else None
     for j in range(k):
-        for si, (a, b) in enumerate(segs):
-            if phases is not None:
-                x = _checked_phase(phases[j], x_all[:, j], j)
-            else:
-                x = _channel_phase(x_all[a:b, j], tau0, dtype, j)
+        for si in range(len(segs)):
+            x = phase_of(j, si)
             # the kernels return NaN (counted as 0) where a statistic is undefined
             sel = order[all_ms[order] <= (seg_phase[si] - 1) // 2]
             if sel.size:
@@ -497,13 +581,12 @@ def deviations(data: Any, rate: float, stats: Iterable[str] = ("oadev",),
             if si == longest:
                 lag1_cache: dict[tuple[int, int], tuple[float, float]] = {}
                 for dm in dmaxes:
-                    nid = identify_noise(x, id_ms[dm], dm, cache=lag1_cache)
+                    nid = identify_noise(x, id_ms[dm], dm, cache=lag1_cache, **id_kw)
                     alphas[dm][:, j] = nid.alpha
                     methods[dm].append(tuple(nid.method))
             del x
         if progress is not None:
             progress((j + 1) / k)
-    del phases
 
     results = []
     for s in names:
@@ -526,24 +609,46 @@ def deviations(data: Any, rate: float, stats: Iterable[str] = ("oadev",),
         id_idx = np.searchsorted(id_ms[spec.dmax], ms)
         alpha = alphas[spec.dmax][id_idx, :]
         dof = np.zeros_like(dev)
-        cache: dict[tuple[int, int, int], float] = {}
-        for i, mm in enumerate(ms):
-            for j in range(k):
-                for si, npts in enumerate(seg_phase):
-                    if seg_nt[si][i] <= 0:
-                        continue
-                    key = (int(mm), int(alpha[i, j]), npts)
-                    if key not in cache:
-                        cache[key] = _edf(s, key[1], key[0], npts, edf_model)
-                    dof[i, j] += cache[key]
+        if edf_model == "spectral" and s in C.SPECTRAL_STATS:
+            floor = 2 - 2 * spec.d  # steeper (drift-like) noise: the steepest admissible
+            prof_m = tuple(int(v) for v in id_ms[spec.dmax])
+            profiles = [tuple(max(int(a), floor) for a in alphas[spec.dmax][:, j])
+                        for j in range(k)]
+            for i, mm in enumerate(ms):
+                for j in range(k):
+                    for si, npts in enumerate(seg_phase):
+                        if seg_nt[si][i] > 0:
+                            dof[i, j] += C.spectral_edf(s, int(mm), npts, prof_m, profiles[j])
+        else:
+            cache: dict[tuple[int, int, int], float] = {}
+            for i, mm in enumerate(ms):
+                for j in range(k):
+                    for si, npts in enumerate(seg_phase):
+                        if seg_nt[si][i] <= 0:
+                            continue
+                        key = (int(mm), int(alpha[i, j]), npts)
+                        if key not in cache:
+                            cache[key] = _edf(s, key[1], key[0], npts, edf_model)
+                        dof[i, j] += cache[key]
         ci = C.chi2_interval(dev, dof, conf)
+        ci_low = np.asarray(ci.low, dtype=float)
+        ci_high = np.asarray(ci.high, dtype=float)
+        if edf_model == "spectral" and s in C.SPECTRAL_STATS:
+            # few effective terms: the exact distribution of the estimate, not chi-square(edf)
+            for i, mm in enumerate(ms):
+                segs_i = tuple(npts for si, npts in enumerate(seg_phase) if seg_nt[si][i] > 0)
+                for jj in np.flatnonzero(dof[i] < C.SMALL_EDF):
+                    q_lo, q_hi = C.spectral_quantiles(s, int(mm), segs_i, prof_m,
+                                                      profiles[int(jj)], conf)
+                    ci_low[i, jj] = dev[i, jj] / np.sqrt(q_hi)
+                    ci_high[i, jj] = dev[i, jj] / np.sqrt(q_lo)
         noise_id = tuple(tuple(methods[spec.dmax][j][ii] for j in range(k)) for ii in id_idx)
         results.append(AllanResult(
             stat=s, taus=tau, m=ms.astype(np.int64), deviation=dev,
-            ci_low=np.asarray(ci.low, dtype=float), ci_high=np.asarray(ci.high, dtype=float),
+            ci_low=ci_low, ci_high=ci_high,
             edf=dof, alpha=alpha.astype(np.int64), n_terms=nt.astype(np.int64),
             rate_hz=rate_hz, data_type=dtype, confidence=conf, noise_id=noise_id,
-            edf_model=edf_model,
+            edf_model=edf_model, mode=mode_name,
         ))
     return AllanSet(tuple(results))
 
@@ -552,7 +657,7 @@ def deviation(data: Any, rate: float, stat: str = "oadev",
               taus: str | int | Sequence[float] | np.ndarray = "octave",
               data_type: str = "rate", confidence: float = 0.683,
               segments: Sequence[tuple[int, int]] | None = None,
-              edf: str = "greenhall") -> AllanResult:
+              edf: str | None = None, mode: str = "imu") -> AllanResult:
     """One deviation statistic of (N,) or (N, k) data, with confidence intervals.
 
     Parameters
@@ -571,8 +676,11 @@ def deviation(data: Any, rate: float, stat: str = "oadev",
         Two-sided confidence level of the chi-square interval.
     segments : sequence of (start, stop), optional
         Gap-free row ranges; the statistic is pooled over them (see :func:`deviations`).
-    edf : {"greenhall", "sampled"}
-        EDF model of the intervals (see :func:`deviations`).
+    edf : {"greenhall", "sampled", "spectral"} or None
+        EDF model of the intervals; None is the mode's default (see :func:`deviations`).
+    mode : {"imu", "stable32"}
+        Interval model: ``"imu"`` (default, honest for IMU rate data) or ``"stable32"``
+        (Stable32's tables); see :func:`deviations`.
 
     Returns
     -------
@@ -581,4 +689,4 @@ def deviation(data: Any, rate: float, stat: str = "oadev",
     if not isinstance(stat, str):
         raise InputError(f"stat: expected a statistic name, got {stat!r}")
     return deviations(data, rate, (stat,), taus, data_type, confidence,
-                      segments=segments, edf=edf)[stat.strip().lower()]
+                      segments=segments, edf=edf, mode=mode)[stat.strip().lower()]

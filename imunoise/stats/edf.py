@@ -47,6 +47,8 @@ __all__ = [
     "chi2_interval",
     "greenhall_edf",
     "identify_noise",
+    "spectral_edf",
+    "spectral_quantiles",
     "totdev_edf",
 ]
 
@@ -355,6 +357,324 @@ def _greenhall_edf_cached(
                 inv += 2.0 * (1.0 - k / r) * rho_sq[k]
         inv /= n_sum
     return float(1.0 / inv)
+
+
+#: Statistics :func:`spectral_edf` handles (TDEV is MDEV's EDF; TOTDEV is not a stencil).
+SPECTRAL_STATS: tuple[str, ...] = ("adev", "oadev", "mdev", "tdev", "hdev", "ohdev")
+#: Lags of the term autocorrelation kept, in stencil lengths (the rest is < 1e-6 of the sum).
+_SPECTRAL_LAGS = 16
+#: Longest stencil (samples) computed directly; longer ones are solved at this scale.
+_SPECTRAL_MAX_STENCIL = 512
+
+
+def _rate_stencil(stat: str, m: int) -> tuple[npt.NDArray[np.float64], int]:
+    """Weights b of one term on the rate samples (z = Σ b[k] y[i + k]) and the term step."""
+    if stat in ("hdev", "ohdev"):
+        c = np.zeros(3 * m + 1)
+        c[[0, m, 2 * m, 3 * m]] = (-1.0, 3.0, -3.0, 1.0)
+    else:
+        c = np.zeros(2 * m + 1)
+        c[[0, m, 2 * m]] = (1.0, -2.0, 1.0)
+        if stat in ("mdev", "tdev"):
+            c = np.convolve(c, np.ones(m))
+    # z = Σ_q c[q] x[i + q] with x[t] = Σ_{k<t} y[k]  =>  b[k] = −Σ_{q<=k} c[q]
+    b = -np.cumsum(c)[:-1]
+    return b, (m if stat in ("adev", "hdev") else 1)
+
+
+def spectral_edf(stat: str, m: int, n_phase: int, profile_m: tuple[int, ...],
+                 profile_alpha: tuple[float, ...]) -> float:
+    """EDF of a deviation of *rate* data for the spectrum described by a noise profile α(m).
+
+    The rate samples are modelled as discrete power-law noise whose exponent may change with
+    frequency: α identified at averaging factor m_j holds over the octave
+    f ∈ (1/(4 m_j τ0), 1/(2 m_j τ0)] (the band the m_j-averages resolve; band edges at the
+    geometric means of neighbouring 1/(2√2 m_j) in general), continued to f → 0 and to the
+    Nyquist frequency, and within it S_y ∝ |2 sin(π f τ0)|^α (Kasdin's discrete power laws:
+    white, the Kasdin-Walter flicker sequence and the discrete random walk exactly). The
+    estimator is (1/M) Σ_i z_i² with z_i = Σ_k b[k] y[i s + k] (b the statistic's stencil on
+    the rate samples, s = 1 overlapping, m non-overlapping), and for Gaussian data
+    1/edf = (1/M) Σ_{|l|<M} (1 − |l|/M) ρ(l)², ρ the autocorrelation of z (computed from
+    S_y |B(f)|² by an inverse FFT). For one α at every m this is the exact EDF of that
+    discrete power law (white FM OAVAR at m = 1: 2M²/(3M − 1)); where α changes with τ
+    (Gauss-Markov, ARW + bias instability + RRW crossings) the high-frequency noise that a
+    single power law would attribute to the τ is not counted as degrees of freedom it lacks.
+
+    Parameters
+    ----------
+    stat : str
+        One of :data:`SPECTRAL_STATS`.
+    m : int
+        Averaging factor of the estimate.
+    n_phase : int
+        Number of phase points (rate samples + 1).
+    profile_m, profile_alpha : tuple
+        Averaging factors (any order) and their identified α (S_y ∝ f^α), same length >= 1.
+
+    Returns
+    -------
+    float
+        The EDF (>= 1 for a single term).
+
+    Notes
+    -----
+    Cost control: ρ is kept to ``_SPECTRAL_LAGS`` stencil lengths (beyond, the sum changes by
+    < 1e-6 for α >= -2); stencils longer than ``_SPECTRAL_MAX_STENCIL`` samples are solved
+    at that scale (m, n_phase and the profile divided by the same factor: the EDF of the
+    averaged noise depends on m only through the discreteness, O(1/m²)).
+    """
+    if stat not in SPECTRAL_STATS:
+        raise InputError(f"stat: spectral_edf handles {', '.join(SPECTRAL_STATS)}, got {stat!r}")
+    m_i = _check_int("m", m, 1)
+    n_i = _check_int("n_phase", n_phase, 2)
+    if len(profile_m) != len(profile_alpha) or not profile_m:
+        raise InputError("profile_m and profile_alpha must have the same length >= 1")
+    pm = tuple(float(v) for v in profile_m)
+    pa = tuple(float(v) for v in profile_alpha)
+    d = 3 if stat in ("hdev", "ohdev") else 2
+    length = (d + 1 if stat in ("mdev", "tdev") else d) * m_i  # stencil length on y
+    if length > _SPECTRAL_MAX_STENCIL:
+        scale = length / _SPECTRAL_MAX_STENCIL
+        m_s = max(1, round(m_i / scale))
+        scale = m_i / m_s
+        n_s = max(round((n_i - 1) / scale) + 1, 2)
+        return _spectral_edf_cached(stat, m_s, n_s, tuple(v / scale for v in pm), pa)
+    return _spectral_edf_cached(stat, m_i, n_i, pm, pa)
+
+
+@lru_cache(maxsize=8192)
+def _spectral_edf_cached(stat: str, m: int, n_phase: int, pm: tuple[float, ...],
+                         pa: tuple[float, ...]) -> float:
+    b, step = _rate_stencil(stat, m)
+    n_terms = (n_phase - (len(b) + 1)) // step + 1
+    if n_terms < 1:
+        raise InsufficientDataError(f"n_phase={n_phase} gives no term of {stat} at m={m}")
+    if n_terms == 1:
+        return 1.0
+    lags = min(n_terms - 1, max(_SPECTRAL_LAGS * len(b) // step, 4))
+    rho = _term_correlation(stat, m, n_terms, lags, pm, pa)
+    big_m = float(n_terms)
+    lag = np.arange(1, rho.size, dtype=np.float64)
+    inv = (1.0 + 2.0 * float(np.sum((1.0 - lag / big_m) * rho[1:] ** 2))) / big_m
+    return float(max(1.0 / inv, 1.0))
+
+
+#: Below this EDF the interval is taken from the exact distribution of the estimate (a
+#: weighted sum of chi-square(1) variables) instead of a chi-square with the EDF: with only a
+#: few effective terms the two-moment approximation over-covers (white FM OAVAR at m = N/4,
+#: EDF 4: 73 % inside the nominal 68.3 % interval, 97 % inside the 95 % one).
+SMALL_EDF = 30.0
+#: Sub-sampling of the term index for the eigenvalues (points per averaging factor m).
+_EIG_POINTS_PER_M = 32
+
+
+def _profile_spectrum(f: FloatArray, pm: tuple[float, ...],
+                      pa: tuple[float, ...]) -> FloatArray:
+    """S_y(f) (arbitrary scale) of the α profile (see :func:`spectral_edf`)."""
+    order = np.argsort(pm)
+    ms_sorted = np.asarray(pm)[order]
+    alpha = np.asarray(pa)[order]
+    centres = np.log(1.0 / (2.0 * math.sqrt(2.0) * ms_sorted))  # decreasing
+    edges = 0.5 * (centres[:-1] + centres[1:])
+    a = alpha[np.searchsorted(-edges, -np.log(f))]
+    u = np.log(2.0 * np.sin(np.pi * f))
+    log_s = np.concatenate(([0.0], np.cumsum(0.5 * (a[1:] + a[:-1]) * np.diff(u))))
+    return np.asarray(np.exp(log_s - log_s[-1]))
+
+
+def _term_correlation(stat: str, m: int, n_terms: int, lags: int, pm: tuple[float, ...],
+                      pa: tuple[float, ...]) -> FloatArray:
+    """ρ(l), l = 0 ... lags, of the terms z_i of ``stat`` at m under the α profile."""
+    b, step = _rate_stencil(stat, m)
+    span = lags * step + len(b)
+    nf = 1 << math.ceil(math.log2(4 * span + 4))
+    f = np.arange(nf // 2 + 1, dtype=np.float64) / nf
+    f[0] = 0.25 / nf  # the f -> 0 limit of S |B|² (finite for the admissible α)
+    bf = np.fft.rfft(b, nf)
+    bf[0] = np.sum(b * np.exp(-2j * np.pi * f[0] * np.arange(b.size)))  # B at f[0] too
+    r = np.fft.irfft(_profile_spectrum(f, pm, pa) * np.abs(bf) ** 2, nf)
+    return np.asarray(r[: lags * step + 1 : step] / r[0])
+
+
+def _weighted_chi2_cdf(x: float, lam: FloatArray, nu: FloatArray) -> float:
+    """P(Σ λ_i χ²_(ν_i) <= x) by Imhof's (1961) inversion formula.
+
+    P(Q > x) = 1/2 + (1/π) ∫_0^∞ sin(A(u) − x u/2) / (u ρ(u)) du, A = ½ Σ ν arctan(λu),
+    ρ = Π (1 + λ²u²)^(ν/4). On [0, u0] plain adaptive quadrature; beyond, the sine is split
+    into cos(xu/2) and sin(xu/2) parts, each a Fourier integral of a smooth decaying function
+    (QUADPACK's QAWF, ``weight="cos"/"sin"``).
+    """
+    from scipy import integrate
+
+    def amp(u: float) -> tuple[float, float]:
+        a = 0.5 * float(np.sum(nu * np.arctan(lam * u)))
+        return a, float(np.exp(-0.25 * np.sum(nu * np.log1p((lam * u) ** 2)))) / u
+
+    def full(u: float) -> float:
+        if u == 0.0:
+            return 0.5 * (float(np.sum(nu * lam)) - x)
+        a, env = amp(u)
+        return math.sin(a - 0.5 * x * u) * env
+
+    u0 = 1.0 / float(np.max(lam))
+    near, _ = integrate.quad(full, 0.0, u0, limit=200)
+    c_part, _ = integrate.quad(lambda u: math.sin(amp(u)[0]) * amp(u)[1], u0, np.inf,
+                               weight="cos", wvar=0.5 * x)
+    s_part, _ = integrate.quad(lambda u: math.cos(amp(u)[0]) * amp(u)[1], u0, np.inf,
+                               weight="sin", wvar=0.5 * x)
+    return float(0.5 - (near + c_part - s_part) / math.pi)
+
+
+def _saddlepoint_cdf(x: float, lam: FloatArray, nu: FloatArray) -> float:
+    """P(Σ λ_i χ²_(ν_i) <= x), Lugannani-Rice saddlepoint approximation (Kuonen 1999).
+
+    Cumulant generating function K(t) = −½ Σ ν log(1 − 2λt), saddle point K'(t̂) = x.
+    Accurate to ~1e-3 relative in the tail probability for these forms (checked against
+    Imhof's inversion in the tests); a few microseconds instead of a quadrature.
+    """
+    from scipy import optimize
+    mean = float(np.sum(nu * lam))
+    t_max = 0.5 / float(np.max(lam))
+
+    def k1(t: float) -> float:
+        return float(np.sum(nu * lam / (1.0 - 2.0 * lam * t)))
+
+    if abs(x - mean) < 1e-9 * mean:
+        x = mean * (1.0 + 1e-9)  # w = u = 0 is a removable singularity
+    lo = -1.0
+    while k1(lo) > x:
+        lo *= 4.0
+    hi = t_max * (1.0 - 1e-15)
+    t = optimize.brentq(lambda v: k1(v) - x, lo, hi, xtol=1e-300, rtol=1e-13, maxiter=400)
+    kt = -0.5 * float(np.sum(nu * np.log1p(-2.0 * lam * t)))
+    k2 = float(np.sum(2.0 * nu * lam**2 / (1.0 - 2.0 * lam * t) ** 2))
+    w = math.copysign(math.sqrt(max(2.0 * (t * x - kt), 0.0)), t)
+    u = t * math.sqrt(k2)
+    return float(stats.norm.cdf(w) + stats.norm.pdf(w) * (1.0 / w - 1.0 / u))
+
+
+def _weighted_chi2_ppf(p: float, lam: FloatArray, nu: FloatArray, exact: bool = False) -> float:
+    """The p-quantile of Σ λ_i χ²_(ν_i) (λ > 0): Brent's method on the saddle-point CDF.
+
+    ``exact=True`` uses Imhof's inversion instead (slow; for the tests). The bracket starts
+    at the three-moment (shifted chi-square) approximation.
+    """
+    from scipy import optimize
+    if lam.size == 1:
+        return float(lam[0] * stats.chi2.ppf(p, nu[0]))
+    cdf = _weighted_chi2_cdf if exact else _saddlepoint_cdf
+    k1 = float(np.sum(nu * lam))
+    k2 = 2.0 * float(np.sum(nu * lam**2))
+    k3 = 8.0 * float(np.sum(nu * lam**3))
+    h = 8.0 * k2**3 / k3**2
+    scale = math.sqrt(k2 / (2.0 * h))
+    guess = max(k1 - scale * h + scale * float(stats.chi2.ppf(p, h)), 1e-6 * k1)
+    lo, hi = 0.8 * guess, 1.25 * guess
+    while cdf(hi, lam, nu) < p:
+        lo, hi = hi, 2.0 * hi
+    while cdf(lo, lam, nu) > p and lo > 1e-300:
+        hi, lo = lo, 0.1 * lo
+    return float(optimize.brentq(lambda v: cdf(v, lam, nu) - p, lo, hi,
+                                 xtol=1e-12, rtol=1e-9))
+
+
+@lru_cache(maxsize=4096)
+def _pattern_quantiles(lam: tuple[float, ...], nu: tuple[float, ...],
+                       c: float) -> tuple[float, float]:
+    """Quantiles of Σ λ χ²_ν / Σ νλ for a (rounded) eigenvalue pattern."""
+    la, na = np.asarray(lam), np.asarray(nu)
+    la = la / float(np.sum(na * la))
+    return (_weighted_chi2_ppf(0.5 * (1.0 - c), la, na),
+            _weighted_chi2_ppf(0.5 * (1.0 + c), la, na))
+
+
+#: Eigenvalues kept one by one; the rest is one chi-square with their mean and variance.
+_EIG_KEEP = 48
+
+
+def spectral_quantiles(stat: str, m: int, n_phases: tuple[int, ...],
+                       profile_m: tuple[int, ...], profile_alpha: tuple[float, ...],
+                       confidence: float) -> tuple[float, float]:
+    """Quantiles (q_lo, q_hi) of σ̂²/E[σ̂²] at the two-sided ``confidence``, exact in distribution.
+
+    The estimate pooled over segments of ``n_phases`` phase points is Σ_j λ_j χ²_1 (Gaussian
+    data), λ the eigenvalues of the terms' correlation matrix (ρ of :func:`spectral_edf`, the
+    term index sampled at ``_EIG_POINTS_PER_M`` points per m for overlapping statistics: a
+    Riemann sum of a kernel that is smooth on the scale m), each segment weighted by its share
+    of the terms, normalised to Σ λ = 1. The interval of the variance is
+    [σ̂²/q_hi, σ̂²/q_lo] (of the deviation: the square roots).
+
+    Parameters
+    ----------
+    stat, m, profile_m, profile_alpha
+        As for :func:`spectral_edf` (the profile must already be clipped to admissible α).
+    n_phases : tuple of int
+        Phase points per gap-free segment.
+    confidence : float
+        Two-sided confidence level, 0 < confidence < 1.
+
+    Returns
+    -------
+    tuple of float
+        (q_lo, q_hi), the (1 − c)/2 and (1 + c)/2 quantiles of σ̂²/E[σ̂²].
+    """
+    if stat not in SPECTRAL_STATS:
+        raise InputError(f"stat: spectral_quantiles handles {', '.join(SPECTRAL_STATS)}, "
+                         f"got {stat!r}")
+    c = float(confidence)
+    if not 0.0 < c < 1.0:
+        raise InputError(f"confidence must be in (0, 1), got {confidence!r}")
+    m_i = _check_int("m", m, 1)
+    n_t = tuple(int(n) for n in n_phases)
+    pm = tuple(float(v) for v in profile_m)
+    pa = tuple(float(v) for v in profile_alpha)
+    d = 3 if stat in ("hdev", "ohdev") else 2
+    length = (d + 1 if stat in ("mdev", "tdev") else d) * m_i
+    if length > _SPECTRAL_MAX_STENCIL:  # solved at a smaller scale, as in spectral_edf
+        m_s = max(1, round(m_i / (length / _SPECTRAL_MAX_STENCIL)))
+        scale = m_i / m_s
+        n_t = tuple(max(round((n - 1) / scale) + 1, 2) for n in n_t)
+        return _spectral_quantiles_cached(stat, m_s, n_t, tuple(v / scale for v in pm), pa, c)
+    return _spectral_quantiles_cached(stat, m_i, n_t, pm, pa, c)
+
+
+@lru_cache(maxsize=1024)
+def _spectral_quantiles_cached(stat: str, m: int, n_phases: tuple[int, ...],
+                               pm: tuple[float, ...], pa: tuple[float, ...],
+                               c: float) -> tuple[float, float]:
+    b, step = _rate_stencil(stat, m)
+    parts: list[FloatArray] = []
+    counts: list[int] = []
+    for n_phase in n_phases:
+        n_terms = (n_phase - (len(b) + 1)) // step + 1
+        if n_terms < 1:
+            continue
+        q = max(1, m // _EIG_POINTS_PER_M) if step == 1 else 1
+        rho = _term_correlation(stat, m, n_terms, n_terms - 1, pm, pa)
+        idx = np.arange(0, n_terms, q)
+        lam = np.linalg.eigvalsh(rho[np.abs(idx[:, None] - idx[None, :])])
+        lam = np.clip(lam, 0.0, None)
+        parts.append(lam / lam.sum())
+        counts.append(n_terms)
+    if not parts:
+        raise InsufficientDataError(f"no term of {stat} at m={m}")
+    total = float(sum(counts))
+    lam_all = np.concatenate([p * (n / total) for p, n in zip(parts, counts, strict=True)])
+    lam_all = np.sort(lam_all)[::-1]
+    lam_all = lam_all[lam_all > 1e-12 * lam_all[0]]
+    n_head = min(_EIG_KEEP, int(np.count_nonzero(lam_all >= 2e-3)), lam_all.size)
+    head, tail = lam_all[: max(n_head, 1)], lam_all[max(n_head, 1):]
+    lam = head
+    nu = np.ones(head.size)
+    if tail.size:  # many small terms: one scaled chi-square with their mean and variance
+        s1, s2 = float(tail.sum()), float(np.sum(tail**2))
+        lam = np.append(lam, s2 / s1)
+        nu = np.append(nu, s1 * s1 / s2)
+    # three significant digits: profiles that differ only where they do not matter share one
+    # computation (a relative change of 1e-3 in the weights moves a quantile by < 1e-3)
+    key_l = tuple(float(f"{v:.3g}") for v in lam)
+    key_n = tuple(float(f"{v:.3g}") for v in nu)
+    return _pattern_quantiles(key_l, key_n, c)
 
 
 def totdev_edf(alpha: int, m: int, n_phase: int) -> float:

@@ -30,7 +30,7 @@ from numba import njit, prange
 
 from imunoise.errors import InputError
 
-__all__ = ["NoiseId", "identify_noise"]
+__all__ = ["IMU_ACF_MIN_POINTS", "IMU_B1_MIN_AVERAGES", "NoiseId", "identify_noise"]
 
 #: Riley's minimum length of the decimated series for the lag-1 ACF method.
 ACF_MIN_POINTS = 30
@@ -38,6 +38,18 @@ ACF_MIN_POINTS = 30
 #: noise identification of PHASE.DAT is reproduced at every tau of its ADEV and HDEV all-tau
 #: tables and of all octave tables; the formal minimum of the ratio is 4 (see identify_noise).
 B1_MIN_AVERAGES = 10
+#: Minimum points of the decimated phase x[::m] for the lag-1 ACF in the robust ("imu") rule.
+#: The lag-1 autocorrelation of n points has a sampling standard deviation of about 1/sqrt(n)
+#: (Bartlett); the nearest decision boundary of Riley & Greenhall's rule is 1/4 in delta, i.e.
+#: r1 = -0.2 for a white series (delta = r1/(1 + r1)). A 3-sigma margin needs
+#: n >= (3/0.2)^2 = 225, rounded up to 256. Measured (white FM, 300 records): 35 % of the
+#: verdicts are wrong at 16 points, 13 % at 32 (the 30 of ACF_MIN_POINTS), 7 % at 64, 1 % at
+#: 128, none at 256 -- and the wrong verdict is mostly flicker PM, whose EDF is ~10x that of
+#: white FM at these m.
+IMU_ACF_MIN_POINTS = 256
+#: Minimum frequency averages for the B1 ratio in the robust rule (measured misidentification
+#: of white FM 0.7 %, flicker FM 0.3 % at 128 averages; 33 % / 28 % at 16).
+IMU_B1_MIN_AVERAGES = 128
 #: The B1 candidates mu (sigma^2_y ∝ tau^mu) and their alpha (mu = -2 is resolved by R(n)).
 _B1_MUS = (-2, -1, 0, 1, 2)
 _MU_TO_ALPHA = {-1: 0, 0: -1, 1: -2, 2: -3}
@@ -177,18 +189,70 @@ def _lag1_contig(u: npt.NDArray[np.float64], d: int) -> tuple[float, float]:  # 
     return 0.0, 0.0
 
 
+#: Longest decimated phase x[::m] whose lag-1 statistics use every point; a longer one (small
+#: m of a long recording) is sampled: :data:`_SAMPLE_BLOCKS` blocks of :data:`_SAMPLE_LEN`
+#: contiguous decimated points spread evenly over the record (2^20 points, read in place).
+#: The identification needs r1 to ~0.05 (its decision boundaries are ≥ 0.2 apart, Riley &
+#: Greenhall 2004); 2^20 points give a standard error of ~0.001, so the verdict is that of the
+#: whole series while the work and memory stay bounded (no half-phase copy).
+_COPY_POINTS = 1 << 20
+_SAMPLE_BLOCKS = 16
+_SAMPLE_LEN = _COPY_POINTS // _SAMPLE_BLOCKS
+
+
+@njit(cache=True, fastmath=True)
+def _lag1_sampled(x: npt.NDArray[np.float64], m: int,
+                  d: int) -> tuple[float, float]:  # pragma: no cover - jitted
+    """:func:`_lag1` of x[::m] from :data:`_SAMPLE_BLOCKS` evenly spread blocks of
+    :data:`_SAMPLE_LEN` decimated points (lag-1 pairs within the blocks); the mean of the d-th
+    differences is the whole record's (telescoped) for d >= 1, the blocks' for d = 0."""
+    n_dec = (x.shape[0] - 1) // m + 1
+    length = n_dec - d
+    span = length - _SAMPLE_LEN
+    if d == 0:
+        total = 0.0
+        for b in range(_SAMPLE_BLOCKS):
+            start = (b * span) // (_SAMPLE_BLOCKS - 1)
+            for i in range(start, start + _SAMPLE_LEN):
+                total += _dval(x, i, m, 0)
+        mean = total / (_SAMPLE_BLOCKS * _SAMPLE_LEN)
+    else:
+        mean = (_dval(x, length, m, d - 1) - _dval(x, 0, m, d - 1)) / length
+    s0 = 0.0
+    s1 = 0.0
+    for b in range(_SAMPLE_BLOCKS):
+        start = (b * span) // (_SAMPLE_BLOCKS - 1)
+        prev = _dval(x, start, m, d) - mean
+        s0 += prev * prev
+        for i in range(start + 1, start + _SAMPLE_LEN):
+            z = _dval(x, i, m, d) - mean
+            s0 += z * z
+            s1 += z * prev
+            prev = z
+    if s0 > 0.0:
+        return s1 / s0, s0 / (_SAMPLE_BLOCKS * _SAMPLE_LEN)
+    return 0.0, 0.0
+
+
 @njit(cache=True, parallel=True)
 def _lag1_table(x: npt.NDArray[np.float64], ms: npt.NDArray[np.int64],
                 dmax: int) -> npt.NDArray[np.float64]:  # pragma: no cover - jitted
     """(len(ms), dmax + 1, 2) table of (lag-1 ACF, variance) for d = 0 ... dmax at every m.
 
-    Each m (in parallel) copies its decimated phase x[::m] once (N/m points, contiguous) and
-    runs the d = 0 ... dmax statistics on that copy, which stays in cache for large m.
+    Each m (in parallel) copies its decimated phase x[::m] once (N/m points, contiguous, at
+    most :data:`_COPY_POINTS`; a longer one is sampled in place, :func:`_lag1_sampled`) and
+    runs the d = 0 ... dmax statistics on it, which stays in cache for large m.
     """
     k = ms.shape[0]
     out = np.empty((k, dmax + 1, 2))
     for t in prange(k):
         m = ms[t]
+        if (x.shape[0] - 1) // m + 1 > _COPY_POINTS + 3:  # (+3: room for every d <= 3)
+            for d in range(dmax + 1):
+                r1, var = _lag1_sampled(x, m, d)
+                out[t, d, 0] = r1
+                out[t, d, 1] = var
+            continue
         u = x if m == 1 else x[::m].copy()
         for d in range(dmax + 1):
             r1, var = _lag1_contig(u, d)
@@ -199,6 +263,8 @@ def _lag1_table(x: npt.NDArray[np.float64], ms: npt.NDArray[np.int64],
 
 def _lag1_at(x: npt.NDArray[np.float64], m: int, d: int) -> tuple[float, float]:
     """(lag-1 ACF, variance) of the d-th difference of x[::m] (one (m, d) on demand)."""
+    if (x.shape[0] - 1) // m + 1 > _COPY_POINTS + 3:  # as :func:`_lag1_table`
+        return _lag1_sampled(x, m, d)
     u = x if m == 1 else np.ascontiguousarray(x[::m])
     return _lag1_contig(u, d)
 
@@ -324,6 +390,8 @@ def identify_noise(
     dmax: int,
     *,
     b1_min_averages: int = B1_MIN_AVERAGES,
+    acf_min_points: int = ACF_MIN_POINTS,
+    anchor: bool = False,
     cache: Lag1Cache | None = None,
 ) -> NoiseId:
     """Identify the dominant power-law noise of one phase channel at each averaging factor.
@@ -341,6 +409,16 @@ def identify_noise(
     b1_min_averages : int, optional
         Fewest frequency averages N = len(x[::m]) - 1 for which the B1 ratio is used (>= 4;
         default 10, Stable32's behaviour); below it the m is ``"carried"``.
+    acf_min_points : int, optional
+        Fewest points of x[::m] for the lag-1 ACF (>= 30; default 30, Riley's limit and
+        Stable32's behaviour). The robust rule of :func:`imunoise.stats.deviations.deviations`
+        (``mode="imu"``) uses ``IMU_ACF_MIN_POINTS`` = 256 and ``IMU_B1_MIN_AVERAGES`` = 128.
+    anchor : bool, optional
+        If True and an m has to be carried while no shorter requested m is identified, the
+        identification is also made at the longest power-of-two m that meets
+        ``acf_min_points`` (not reported), so that an m is carried from the nearest
+        identifiable averaging time rather than from a longer, unidentifiable one or the
+        white-FM default. False (default) is Stable32's behaviour.
     cache : dict, optional
         An initially empty dict to pass to every call on the same ``x`` (e.g. with dmax = 2 and
         then 3): the lag-1 statistics of each (m, d) are then computed only once.
@@ -375,6 +453,16 @@ def identify_noise(
       geometric mean (at m = 1 the two coincide: white PM is reported).
     * ``"carried"`` otherwise, and when the data have no variation at all.
 
+    Robust rule (``acf_min_points=IMU_ACF_MIN_POINTS, b1_min_averages=IMU_B1_MIN_AVERAGES,
+    anchor=True``, what ``mode="imu"`` uses): a noise type is reported only where the data at
+    that m can distinguish it from its neighbours. Riley & Greenhall (EFTF 2004; NIST SP1065
+    §5.5.6) give N >= 30 as the least length for which the lag-1 method *works*; at 30-64 points
+    the sampling spread of r1 (~1/sqrt(N)) is as wide as the distance to the next noise type,
+    and white FM is reported as flicker PM in 7-13 % of records (with a ~10x too large EDF).
+    The robust rule keeps a 3-sigma margin (256 points, see ``IMU_ACF_MIN_POINTS``), uses B1
+    / R(n) (SP1065 §5.5.5) only with 128 or more averages, and otherwise carries the verdict of
+    the nearest reliably identified m (method ``"carried"``).
+
     Stable32 check (tests/test_noise_id.py): on PHASE.DAT (1001 points, white FM) this gives
     alpha = 0 at every octave m for dmax = 2 and 3, and reproduces the Alpha column of
     Stable32's ADEV and HDEV all-tau tables at all 125 taus, including its flicker-PM
@@ -401,6 +489,15 @@ def identify_noise(
         or b1_min_averages < 4
     ):
         raise InputError(f"b1_min_averages must be an integer >= 4, got {b1_min_averages!r}")
+    if (
+        isinstance(acf_min_points, bool)
+        or not isinstance(acf_min_points, int | np.integer)
+        or acf_min_points < ACF_MIN_POINTS
+    ):
+        raise InputError(
+            f"acf_min_points must be an integer >= {ACF_MIN_POINTS}, got {acf_min_points!r}"
+        )
+    acf_min = int(acf_min_points)
     ms_a = np.asarray(ms)
     if ms_a.ndim != 1:
         raise InputError(f"ms must be a 1-D sequence of integers, got shape {ms_a.shape}")
@@ -412,22 +509,30 @@ def identify_noise(
     if ms_a.size and np.min(ms_a) < 1:
         raise InputError(f"ms must all be >= 1, got min {np.min(ms_a)}")
     m_list = [int(v) for v in ms_a]
+    cand = sorted(set(m_list))
+    if anchor and cand:
+        # no requested m is identifiable by the ACF: add the longest power-of-two m that is,
+        # so that the others are carried from the nearest identifiable averaging time
+        if xa.size >= acf_min and not any((xa.size - 1) // m + 1 >= acf_min for m in cand):
+            m_anchor = 1
+            while (xa.size - 1) // (2 * m_anchor) + 1 >= acf_min:
+                m_anchor *= 2
+            cand = sorted(set(cand) | {m_anchor})
 
     # The lag-1 statistics of every m that uses the ACF, for d = 0 ... dmax, in one parallel
     # pass (each m on its own decimated copy); only (m, d) not yet in the cache are computed.
     if cache is None:
         cache = {}
-    todo = [m for m in sorted(set(m_list))
-            if (xa.size - 1) // m + 1 >= ACF_MIN_POINTS and (m, 0) not in cache]
+    todo = [m for m in cand if (xa.size - 1) // m + 1 >= acf_min and (m, 0) not in cache]
     if todo:
         table = _lag1_table(xa, np.asarray(todo, dtype=np.int64), int(dmax))
         for t, m in enumerate(todo):
             for d in range(int(dmax) + 1):
                 cache[(m, d)] = (float(table[t, d, 0]), float(table[t, d, 1]))
     found: dict[int, tuple[int, str] | None] = {}
-    for m in sorted(set(m_list)):
+    for m in cand:
         n_dec = (xa.size - 1) // m + 1
-        if n_dec >= ACF_MIN_POINTS:
+        if n_dec >= acf_min:
             alpha = _identify_acf(xa, m, int(dmax), scale, cache)
             found[m] = None if alpha is None else (alpha, "acf")
         elif n_dec - 1 >= b1_min_averages:

@@ -31,7 +31,7 @@ bin-to-bin correlation (for the boxcar window the plain sum).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,12 +41,14 @@ from imunoise.errors import InputError
 from imunoise.stats import chi2
 
 __all__ = ["DensityEstimate", "Spectrum", "default_segment", "log_bins", "welch",
-           "white_density"]
+           "welch_chunks", "white_density"]
 
 #: Shortest default Welch segment, samples.
 MIN_SEGMENT = 256
 #: The white-density band stays below this fraction of the sample rate (anti-alias roll-off).
 ROLL_OFF_FRACTION = 0.4
+#: Frame buffer of :func:`welch_chunks`, B: above it the channels are done in groups.
+WELCH_BUFFER_BYTES: int = 128 << 20
 #: |log-log slope| of the ASD's PSD regarded as flat (white noise: 0; flicker: −1).
 FLAT_SLOPE = 0.25
 
@@ -180,9 +182,12 @@ def _welch_dof(w: np.ndarray, frames: int, step: int) -> float:
 def _bin_correlation(w: np.ndarray, kmax: int) -> np.ndarray:
     """c_k, k = 1..kmax: squared correlation of periodogram bins k apart (Gaussian noise)."""
     w2 = w * w
-    n = np.arange(w.size)
-    ks = np.arange(1, kmax + 1)
-    z = np.exp(-2j * np.pi * np.outer(ks, n) / w.size) @ w2
+    # Σ w_n² e^{−2πikn/L} for k = 1..kmax is bin k of the DFT of w²: one FFT (L/2 complex
+    # values) instead of a (kmax, L) matrix of exponentials (1 GiB for L = 2^23)
+    if kmax <= w.size // 2:
+        z = np.fft.rfft(w2)[1:kmax + 1]
+    else:  # a short window: bins beyond Nyquist, periodic in k
+        z = np.fft.fft(w2)[np.arange(1, kmax + 1) % w.size]
     out: np.ndarray = np.abs(z) ** 2 / float(np.sum(w2)) ** 2
     return out
 
@@ -242,6 +247,33 @@ def welch(x: Any, rate: float, *, segment: int | None = None, overlap: float = 0
         raise InputError(f"x: expected shape (N,) or (N, C), got {np.shape(x)}")
     if not np.all(np.isfinite(a)):
         raise InputError("x: contains NaN or infinite values")
+    plan = _plan(a.shape[0], rate, segment, overlap, window, segments)
+    seg, step, w, nf = plan.segment, plan.step, plan.w, plan.nf
+    acc = np.zeros((nf, a.shape[1]))
+    for s0, s1 in plan.segs:
+        k = (s1 - s0 - seg) // step + 1 if s1 - s0 >= seg else 0
+        for i in range(max(k, 0)):
+            fr = a[s0 + i * step:s0 + i * step + seg]
+            fr = (fr - fr.mean(axis=0)) * w[:, None]
+            acc += np.abs(np.fft.rfft(fr, axis=0)[1:nf + 1]) ** 2
+    return _finish(plan, acc)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    fs: float
+    overlap: float
+    window: str
+    segs: list[tuple[int, int]]
+    segment: int
+    step: int
+    w: np.ndarray
+    nf: int
+
+
+def _plan(n: int, rate: Any, segment: int | None, overlap: float, window: str,
+          segments: Sequence[tuple[int, int]] | None) -> _Plan:
+    """Checked options of :func:`welch` for ``n`` samples."""
     try:
         fs = float(rate)
     except (TypeError, ValueError):
@@ -254,7 +286,7 @@ def welch(x: Any, rate: float, *, segment: int | None = None, overlap: float = 0
         raise InputError(f"overlap: expected a fraction in [0, 1), got {overlap!r}") from None
     if not 0.0 <= ov < 1.0:
         raise InputError(f"overlap: expected a fraction in [0, 1), got {overlap!r}")
-    segs = _segments(segments, a.shape[0])
+    segs = _segments(segments, n)
     longest = max(b - s for s, b in segs)
     if segment is None:
         seg = default_segment(longest)
@@ -273,19 +305,19 @@ def welch(x: Any, rate: float, *, segment: int | None = None, overlap: float = 0
     step = seg - round(ov * seg)
     if step < 1:
         raise InputError(f"overlap: {overlap!r} leaves no step between frames of {seg}")
+    return _Plan(fs, ov, window, segs, seg, step, w, seg // 2)
+
+
+def _finish(plan: _Plan, acc: np.ndarray) -> Spectrum:
+    """The spectrum from the summed squared magnitudes ``acc`` (nf, C) of every frame."""
+    fs, seg, step, w, nf = plan.fs, plan.segment, plan.step, plan.w, plan.nf
     scale = 2.0 / (fs * float(np.dot(w, w)))
-    nf = seg // 2
-    acc = np.zeros((nf, a.shape[1]))
     frames_total = 0
     nu = 0.0
-    for s0, s1 in segs:
+    for s0, s1 in plan.segs:
         k = (s1 - s0 - seg) // step + 1 if s1 - s0 >= seg else 0
         if k <= 0:
             continue
-        for i in range(k):
-            fr = a[s0 + i * step:s0 + i * step + seg]
-            fr = (fr - fr.mean(axis=0)) * w[:, None]
-            acc += np.abs(np.fft.rfft(fr, axis=0)[1:nf + 1]) ** 2
         frames_total += k
         nu += _welch_dof(w, k, step)
     psd = acc * (scale / frames_total)
@@ -295,9 +327,112 @@ def welch(x: Any, rate: float, *, segment: int | None = None, overlap: float = 0
         dof[-1] *= 0.5
     f = np.arange(1, nf + 1) * (fs / seg)
     enbw = fs * float(np.dot(w, w)) / float(np.sum(w)) ** 2
-    return Spectrum(frequencies=f, psd=psd, dof=dof, rate=fs, window=window, overlap=ov,
-                    segment=seg, enbw=enbw, n_averaged=frames_total,
+    return Spectrum(frequencies=f, psd=psd, dof=dof, rate=fs, window=plan.window,
+                    overlap=plan.overlap, segment=seg, enbw=enbw, n_averaged=frames_total,
                     bins_per_value=np.ones(nf, dtype=np.int64))
+
+
+def welch_chunks(chunks: Callable[[], Iterable[np.ndarray]], n_rows: int, n_channels: int,
+                 rate: float, *, segment: int | None = None, overlap: float = 0.5,
+                 window: str = "hann", segments: Sequence[tuple[int, int]] | None = None,
+                 max_buffer_bytes: int = WELCH_BUFFER_BYTES) -> Spectrum:
+    """:func:`welch` of samples delivered in row chunks, with bounded memory.
+
+    Parameters
+    ----------
+    chunks : callable
+        Returns a fresh iterator over the (N, C) samples in row order as float64 (r, C)
+        blocks of any sizes (rate data, unit U).
+    n_rows, n_channels : int
+        N and C.
+    rate, segment, overlap, window, segments
+        As for :func:`welch`.
+    max_buffer_bytes : int
+        Memory for a frame and its transform, B (about 5 x 8 x ``segment`` bytes a channel):
+        when every channel's does not fit, the channels are done in groups, one pass over the
+        chunks each.
+
+    Returns
+    -------
+    Spectrum
+        The same frames as :func:`welch`, computed by the same operations and averaged in the
+        same order: identical to :func:`welch` when all channels fit in one group; in groups
+        the frame means are summed in another order, which changes the values by the
+        round-off of the data only (1e-12 relative unless a channel's spectrum spans more
+        than ~12 decades, as a pure drift's does).
+
+    Memory: ``max_buffer_bytes``, at least one channel's frame and its transform.
+    """
+    n, k = int(n_rows), int(n_channels)
+    if k < 1 or n < 1:
+        raise InputError(f"x: expected shape (N, C) with N, C >= 1, got ({n}, {k})")
+    plan = _plan(n, rate, segment, overlap, window, segments)
+    # a frame and the temporaries of its transform take about 5 frames of memory
+    group = max(1, min(k, int(max_buffer_bytes) // (5 * 8 * plan.segment)))
+    acc = np.zeros((plan.nf, k))
+    for c0 in range(0, k, group):
+        cols = list(range(c0, min(k, c0 + group)))
+        acc[:, cols] = _welch_pass(chunks, n, k, cols, plan)
+    return _finish(plan, acc)
+
+
+def _row_order_mean(a: np.ndarray) -> np.ndarray:
+    """Column means of (n, c) ``a`` summed row by row in order (numpy's axis-0 order for
+    c >= 2 columns)."""
+    out: np.ndarray = np.cumsum(a, axis=0)[-1] / a.shape[0]  # a running sum: in order
+    return out
+
+
+def _welch_pass(chunks: Callable[[], Iterable[np.ndarray]], n: int, k: int, cols: list[int],
+                plan: _Plan) -> np.ndarray:
+    """Summed |FFT|² of every frame of channels ``cols``, (nf, len(cols)), in one pass."""
+    seg, step, w, nf = plan.segment, plan.step, plan.w, plan.nf
+    keep = seg - step
+    g = len(cols)
+    acc = np.zeros((nf, g))
+    buf = np.empty((seg, g))  # the frame, laid out as welch's (bit-identical when g = C)
+    starts = [s0 + i * step for s0, s1 in plan.segs
+              for i in range(((s1 - s0 - seg) // step + 1) if s1 - s0 >= seg else 0)]
+    fi = 0  # next frame
+    fill = 0  # rows of the next frame in buf (from its start)
+    row = 0
+    for c in chunks():
+        blk = np.asarray(c, dtype=np.float64)
+        if blk.ndim == 1:
+            blk = blk[:, None]
+        if blk.ndim != 2 or blk.shape[1] != k:
+            raise InputError(f"chunks: expected (r, {k}) blocks, got shape {np.shape(c)}")
+        if not np.all(np.isfinite(blk)):
+            raise InputError("x: contains NaN or infinite values")
+        r = blk.shape[0]
+        while fi < len(starts):
+            first = starts[fi]
+            need_from = first + fill  # next row of the frame to copy
+            if need_from >= row + r:
+                break
+            take = min(first + seg, row + r) - need_from
+            part = blk[need_from - row:need_from - row + take]
+            buf[fill:fill + take] = part if g == k else part[:, cols]
+            fill += take
+            if fill < seg:
+                break
+            # numpy sums an axis-0 mean of C >= 2 columns row by row (welch's order), that of
+            # one column pairwise: a lone column of a multi-channel recording is summed in
+            # welch's order here, so that every grouping gives welch's numbers
+            mean = _row_order_mean(buf) if g == 1 < k else buf.mean(axis=0)
+            fr = (buf - mean) * w[:, None]
+            acc += np.abs(np.fft.rfft(fr, axis=0)[1:nf + 1]) ** 2
+            del fr
+            fi += 1
+            if fi < len(starts) and starts[fi] == first + step and keep > 0:
+                buf[:keep] = buf[step:].copy()
+                fill = keep
+            else:
+                fill = 0
+        row += r
+    if row != n:
+        raise InputError(f"chunks: {row} rows delivered, {n} announced")
+    return acc
 
 
 def _band_dof(dof: np.ndarray, c: np.ndarray) -> float:

@@ -21,6 +21,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from imunoise import recording
 from imunoise.errors import ImunoiseError, InputError, UnsupportedFormatError
 from imunoise.recording import options
+from imunoise.recording.chunked import DEFAULT_MEMORY_LIMIT
 from imunoise.service.deps import BodyTooLarge, executor_of, require_token, settings_of, store_of
 from imunoise.service.jobs import QueueFullError
 from imunoise.service.reads import ReadError, analysis_json, recording_json, result_path
@@ -142,15 +143,30 @@ def _parse_options(opts: dict[str, str]) -> dict[str, Any]:
     return kw
 
 
+def _close(rec: Any) -> None:
+    """Release a streamed (chunked) recording's spool files; nothing for one in memory."""
+    close = getattr(rec, "close", None)
+    if close is not None:
+        close()
+
+
 def _validate(path: Path, kw: dict[str, Any], max_columns: int, max_rows: int,
-              limits: Any = None) -> Any:
+              limits: Any = None, stream_above: int | None = None) -> Any:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the findings are in rec.warnings
-        rec = recording.load(path, **kw, limits=limits)
+        # larger than memory (float64 samples > 512 MiB, a .npy or text upload): checked and
+        # later stored chunk by chunk (a ChunkedRecording; its text spool is closed once stored)
+        rec: Any = recording.load(path, **kw, limits=limits, stream="auto",
+                                  memory_limit=(DEFAULT_MEMORY_LIMIT
+                                                if stream_above is None else stream_above))
+    problem = None
     if rec.n_channels > max_columns:
-        raise HTTPException(422, f"{rec.n_channels} channels: at most {max_columns} accepted")
-    if rec.n_samples > max_rows:
-        raise HTTPException(422, f"{rec.n_samples} rows: at most {max_rows} accepted")
+        problem = f"{rec.n_channels} channels: at most {max_columns} accepted"
+    elif rec.n_samples > max_rows:
+        problem = f"{rec.n_samples} rows: at most {max_rows} accepted"
+    if problem is not None:
+        _close(rec)
+        raise HTTPException(422, problem)
     return rec
 
 
@@ -261,7 +277,7 @@ async def _store_upload(request: Request, tmp: Path, rec_id: str, job_id: str,
     try:
         rec = await run_in_threadpool(_validate, upload, _loader_kwargs(opts),
                                       settings.max_columns, settings.max_rows,
-                                      settings.read_limits)
+                                      settings.read_limits, settings.stream_above_bytes)
     except UnsupportedFormatError as exc:
         upload.unlink(missing_ok=True)
         raise HTTPException(415, str(exc).replace(upload.name, "upload")) from None
@@ -273,7 +289,11 @@ async def _store_upload(request: Request, tmp: Path, rec_id: str, job_id: str,
         raise
     rec = dataclasses.replace(rec, source=name)  # the display name, not the stored file's
     created.append(store.data_path(rec_id))
-    await run_in_threadpool(save_validated, rec, store.data_path(rec_id))
+    created.append(store.data_path(rec_id).with_suffix(".npy"))  # (a streamed one's samples)
+    try:
+        await run_in_threadpool(save_validated, rec, store.data_path(rec_id))
+    finally:
+        _close(rec)
     meta = rec.to_dict()
     store.add_recording(rec_id, name, str(upload), meta, {}, job_id)
     created.clear()  # stored: a later failure is handled by deleting the recording

@@ -90,7 +90,7 @@ def test_phase_dat_octave_sigma_and_interval(stat: str) -> None:
     path = reference_dir("phase_dat", f"phase_dat_{stat}_octave.txt")
     table = read_stable32(path)
     res = allan.deviation(_phase_dat(), 1.0, stat, taus="octave", data_type="phase",
-                          confidence=0.683)
+                          confidence=0.683, mode="stable32")  # Stable32's identification
     # our octave grid goes as far as the statistic is defined; Stable32 stops earlier
     idx = np.searchsorted(res.m, table[:, 0].astype(int))
     np.testing.assert_array_equal(res.m[idx], table[:, 0].astype(int))
@@ -308,9 +308,33 @@ def test_sampled_edf_is_the_empirical_edf_of_rate_data() -> None:
     v = 0.5 * np.mean(d**2, axis=1)
     empirical = 2.0 * np.mean(v) ** 2 / np.var(v, ddof=1)
     sampled = allan.deviation(y[0], 1.0, "oadev", taus=[1.0], edf="sampled").edf[0, 0]
-    greenhall = allan.deviation(y[0], 1.0, "oadev", taus=[1.0]).edf[0, 0]
+    greenhall = allan.deviation(y[0], 1.0, "oadev", taus=[1.0], mode="stable32").edf[0, 0]
     tol = 4.0 * np.sqrt(2.0 / (records - 1))  # 4 σ of a variance estimate from R records
     assert abs(empirical / sampled - 1.0) < tol
     assert greenhall / sampled - 1.0 > 2 * tol  # the two models are told apart here
     with pytest.raises(InputError, match="edf"):
         allan.deviation(y[0], 1.0, "oadev", edf="fancy")
+
+
+def test_mode_and_edf_resolution() -> None:
+    y = np.random.default_rng(5).normal(size=4000)
+    imu = allan.deviation(y, 10.0, "oadev")
+    s32 = allan.deviation(y, 10.0, "oadev", mode="stable32")
+    assert (imu.mode, imu.edf_model) == ("imu", "spectral")
+    assert (s32.mode, s32.edf_model) == ("stable32", "greenhall")
+    assert imu.to_dict()["mode"] == "imu" and s32.to_dict()["mode"] == "stable32"
+    # an explicit edf overrides the mode's default; phase data keep Greenhall's model
+    assert allan.deviation(y, 10.0, "oadev", edf="sampled").edf_model == "sampled"
+    ph = allan.deviation(np.cumsum(y), 10.0, "oadev", data_type="phase")
+    assert (ph.mode, ph.edf_model) == ("imu", "greenhall")
+    # stable32 = Greenhall's EDF at Stable32's identification, bit for bit
+    ref = allan.deviation(y, 10.0, "oadev", edf="greenhall", mode="stable32")
+    np.testing.assert_array_equal(s32.edf, ref.edf)
+    np.testing.assert_array_equal(s32.ci_low, ref.ci_low)
+    # the robust identification: no lag-1 ACF below 256 points (Stable32: 30)
+    m_acf = [int(m) for m, meth in zip(imu.m, imu.noise_id, strict=True) if meth[0] == "acf"]
+    assert max(m_acf) <= 4000 // 255 and s32.noise_id[list(s32.m).index(64)] == ("acf",)
+    for bad, word in [({"mode": "matlab"}, "mode"), ({"edf": "fancy"}, "edf"),
+                      ({"mode": None}, "mode")]:
+        with pytest.raises(InputError, match=word):
+            allan.deviation(y, 10.0, "oadev", **bad)  # type: ignore[arg-type]

@@ -498,3 +498,104 @@ def test_stable32_octave_intervals(name: str) -> None:
             assert low84 == pytest.approx(lo, rel=1e-4)
             assert high16 == pytest.approx(hi, rel=1e-4)
     assert worst < 5e-3  # the brief's 0.5 % bound, with a wide margin
+
+
+# ------------------------------------------------------------------ spectral (profile) EDF
+
+def _exact_edf_from_covariance(cov_y: np.ndarray, stat: str, m: int) -> float:
+    """EDF = tr(AΣ)² / tr((AΣ)²) of the quadratic form of ``stat`` (brute force, small N)."""
+    n = cov_y.shape[0]
+    b, step = conf._rate_stencil(stat, m)
+    rows = []
+    for start in range(0, n - len(b) + 1, step):
+        row = np.zeros(n)
+        row[start:start + len(b)] = b
+        rows.append(row)
+    bm = np.array(rows)
+    c = bm @ cov_y @ bm.T  # covariance of the terms
+    return float(np.trace(c) ** 2 / np.sum(c * c))
+
+
+def test_spectral_edf_white_fm_closed_form_and_greenhall() -> None:
+    # OAVAR at m = 1 of N = 1000 white rate samples: M = 999 terms z_i = y_(i+1) − y_i,
+    # ρ(1) = −1/2: 1/edf = (M + 2(M − 1)/4)/M² → edf = 2M²/(3M − 1) = 666.2
+    exact = 2 * 999**2 / (3 * 999 - 1)
+    got = conf.spectral_edf("oadev", 1, 1001, (1,), (0,))
+    assert got == pytest.approx(exact, rel=1e-6)
+    # Greenhall's τ0-filtered model (Stable32) says 782; his sampled (F = inf) sum 664
+    assert greenhall_edf(0, 2, 1, 1001, overlapping=True, modified=False) == pytest.approx(
+        782, abs=1)
+    assert greenhall_edf(0, 2, 1, 1001, overlapping=True, modified=False,
+                         sampled=True) == pytest.approx(exact, rel=5e-3)
+
+
+@pytest.mark.parametrize("stat", ["adev", "oadev", "mdev", "hdev", "ohdev"])
+@pytest.mark.parametrize("alpha", [0, -2])
+def test_spectral_edf_equals_brute_force_for_discrete_power_laws(stat: str, alpha: int) -> None:
+    """White (α = 0) and the discrete random walk (α = −2, |2 sin πf|^−2 exactly): the EDF from
+    the full (N × N) covariance of the rate samples."""
+    n = 160
+    t = np.arange(n)
+    if alpha == 0:
+        cov = np.eye(n)
+    else:
+        cov = np.minimum(t[:, None], t[None, :]) + 1.0  # Σ_{l<=k} w_l from w_0
+    for m in (1, 2, 5, 16):
+        got = conf.spectral_edf(stat, m, n + 1, (1, 2, 4, 8, 16), (alpha,) * 5)
+        assert got == pytest.approx(_exact_edf_from_covariance(cov, stat, m), rel=2e-3), m
+
+
+def test_spectral_edf_profile_lowers_the_dof_of_a_gauss_markov_corner() -> None:
+    """AR(1) rate noise (φ = e^(−1/32)) at m = 128 and 256: the exact EDF is 15-25 % below the
+    white-FM EDF that its α = 0 at those τ would give; the profile (RRW below m = 64) brings
+    the model to within 12 % of the exact value, a single power law is 17-35 % high."""
+    n = 2048
+    phi = math.exp(-1.0 / 32.0)
+    t = np.arange(n)
+    cov = phi ** np.abs(t[:, None] - t[None, :])
+    ms = tuple(2**j for j in range(11))
+    prof = (-2,) * 6 + (0,) * 5
+    for m in (64, 128):
+        exact = _exact_edf_from_covariance(cov, "oadev", m)
+        single = conf.spectral_edf("oadev", m, n + 1, (m,), (0,))
+        profiled = conf.spectral_edf("oadev", m, n + 1, ms, prof)
+        assert single / exact - 1 > 0.15
+        assert abs(profiled / exact - 1) < 0.12
+
+
+def test_spectral_quantiles_one_term_is_chi2_1_and_equal_weights_chi2() -> None:
+    ms = tuple(2**j for j in range(10))
+    lo, hi = conf.spectral_quantiles("oadev", 512, (1025,), ms, (0,) * 10, 0.95)
+    assert (lo, hi) == pytest.approx(tuple(stats.chi2.ppf([0.025, 0.975], 1)), rel=1e-9)
+    # the saddle-point quantiles against Imhof's exact inversion and the chi-square
+    lam = np.array([0.37, 0.29, 0.13, 0.06, 0.03, 0.12])
+    lam = lam / lam.sum()
+    nu = np.ones(lam.size)
+    for p in (0.025, 0.1585, 0.8415, 0.975):
+        sp = conf._weighted_chi2_ppf(p, lam, nu)
+        ex = conf._weighted_chi2_ppf(p, lam, nu, exact=True)
+        assert sp == pytest.approx(ex, rel=1.5e-2), p
+    four = np.full(4, 0.25)
+    assert conf._weighted_chi2_ppf(0.1585, four, np.ones(4), exact=True) == pytest.approx(
+        stats.chi2.ppf(0.1585, 4) / 4, rel=1e-7)
+
+
+def test_spectral_quantiles_exact_coverage_at_few_terms() -> None:
+    """White FM OAVAR at m = N/4 (N = 2048): the probability that σ̂²/σ² falls inside the
+    interval's quantiles is the nominal one under the exact distribution (Monte Carlo of the
+    quadratic form itself, 20 000 records), whereas chi-square(edf) over-covers."""
+    n, m, reps = 2048, 512, 20000
+    ms = tuple(2**j for j in range(11))
+    rng = np.random.default_rng(2)
+    y = rng.standard_normal((reps, n))
+    cs = np.concatenate((np.zeros((reps, 1)), np.cumsum(y, axis=1)), axis=1)
+    z = cs[:, 2 * m:] - 2 * cs[:, m:-m] + cs[:, : -2 * m]
+    ratio = np.mean(z**2, axis=1) / (2.0 * m)  # E = 2m (white FM, unit variance)
+    edf = conf.spectral_edf("oadev", m, n + 1, ms, (0,) * 11)
+    lo, hi = conf.spectral_quantiles("oadev", m, (n + 1,), ms, (0,) * 11, 0.683)
+    inside = np.mean((ratio >= lo) & (ratio <= hi))
+    chi_lo, chi_hi = stats.chi2.ppf([0.1585, 0.8415], edf) / edf
+    inside_chi2 = np.mean((ratio >= chi_lo) & (ratio <= chi_hi))
+    se = math.sqrt(0.683 * 0.317 / reps)
+    assert abs(inside - 0.683) < 4 * se
+    assert inside_chi2 - 0.683 > 6 * se  # measured +0.045

@@ -329,3 +329,99 @@ def test_ten_million_points_lean() -> None:
     tracemalloc.stop()
     assert peak < 2 * x.nbytes
     assert np.all(res.alpha[:16] == 0)
+
+
+# ------------------------------------------------------------------ robust ("imu") rule
+
+from imunoise.stats.noise_id import IMU_ACF_MIN_POINTS, IMU_B1_MIN_AVERAGES  # noqa: E402
+
+ROBUST = {"acf_min_points": IMU_ACF_MIN_POINTS, "b1_min_averages": IMU_B1_MIN_AVERAGES,
+          "anchor": True}
+
+
+def test_robust_rule_methods_follow_the_counts() -> None:
+    n = 2**13
+    x = np.concatenate(([0.0], np.cumsum(np.random.default_rng(8).standard_normal(n))))
+    ms = [2**j for j in range(13)]
+    nid = identify_noise(x, ms, 2, **ROBUST)
+    for m, a, meth in zip(ms, nid.alpha, nid.method, strict=True):
+        n_dec = n // m + 1
+        if n_dec >= IMU_ACF_MIN_POINTS:
+            assert meth == "acf", m
+        elif n_dec - 1 >= IMU_B1_MIN_AVERAGES:
+            assert meth in ("b1", "b1+rn"), m
+        else:  # carried from the nearest identified shorter m (here m = 64, B1)
+            assert meth == "carried", m
+            assert a == nid.alpha[ms.index(n // IMU_B1_MIN_AVERAGES)]
+    # the Stable32 rule reports the ACF down to 30 points on the same data
+    old = identify_noise(x, ms, 2)
+    assert old.method[ms.index(256)] == "acf" and nid.method[ms.index(256)] == "carried"
+
+
+def test_robust_rule_does_not_call_white_fm_flicker_pm() -> None:
+    """White FM, 60 records of 2^13: at m = N/64 ... N/2 the Stable32 rule (ACF down to 30
+    points, B1 down to 10 averages) says flicker or white PM in a sizeable fraction of the
+    records; the robust rule reports white FM (or its neighbour flicker FM) everywhere."""
+    rng = np.random.default_rng(21)
+    n = 2**13
+    ms = [n // 64, n // 32, n // 16, n // 8, n // 4, n // 2]
+    old_pm = new_pm = 0
+    for _ in range(60):
+        x = np.concatenate(([0.0], np.cumsum(rng.standard_normal(n))))
+        old_pm += int(np.sum(identify_noise(x, ms, 2).alpha >= 1))
+        new_pm += int(np.sum(identify_noise(x, ms, 2, **ROBUST).alpha >= 1))
+    assert old_pm >= 30  # measured 68 of 360 verdicts
+    assert new_pm == 0
+
+
+def test_anchor_carries_from_the_longest_identifiable_m() -> None:
+    n = 2**12
+    x = np.concatenate(([0.0], np.cumsum(np.random.default_rng(4).standard_normal(n))))
+    anchor_m = 16  # the longest power of two with n/m + 1 >= 256 points
+    ref = identify_noise(x, [anchor_m], 2, acf_min_points=IMU_ACF_MIN_POINTS)
+    assert ref.method == ("acf",)
+    nid = identify_noise(x, [1024], 2, **ROBUST)
+    assert nid.method == ("carried",) and nid.alpha[0] == ref.alpha[0]
+    # without the anchor nothing is identifiable: the white-FM default
+    bare = identify_noise(x, [1024], 2, acf_min_points=IMU_ACF_MIN_POINTS,
+                          b1_min_averages=IMU_B1_MIN_AVERAGES)
+    assert bare.method == ("carried",) and bare.alpha[0] == 0
+
+
+@pytest.mark.parametrize("bad", [29, 0, 1.5, True])
+def test_acf_min_points_validated(bad: object) -> None:
+    with pytest.raises(InputError, match="acf_min_points"):
+        identify_noise(np.arange(100.0), [1], 2, acf_min_points=bad)  # type: ignore[arg-type]
+
+
+def test_long_decimated_phases_are_sampled_within_the_statistical_error() -> None:
+    """Past ``_COPY_POINTS`` decimated points the lag-1 table samples 16 spread blocks of x[::m]
+    in place (bounded work, no half-phase copy for a larger-than-memory recording); r1 agrees
+    with the whole series' within 4 standard errors 4/√(2^20) = 0.004 (measured ≤ 0.0015) and
+    on white, random-walk and mixed rate noise, and the variance within 4·√(2/2^20) relative
+    where the differences are stationary (white: measured ≤ 0.002); below the limit every
+    point is used (the contiguous copy's values)."""
+    from imunoise.stats import kernels as K
+    from imunoise.stats import noise_id as nid
+
+    n = 2 * nid._COPY_POINTS + 5000  # m = 1, 2 are sampled, m = 4 is not
+    rng = np.random.default_rng(8)
+    white = rng.normal(size=n)
+    walk = 1e-2 * np.cumsum(rng.normal(size=n))
+    ms = np.array([1, 2, 4], dtype=np.int64)
+    for y, stationary in ((white, True), (walk, False), (white + walk, False)):
+        x = K.phase_from_rate(y, 0.01)
+        table = nid._lag1_table(x, ms, 2)
+        for t, m in enumerate(ms):
+            u = np.ascontiguousarray(x[::m])
+            for d in range(3):
+                r1, var = nid._lag1_contig(u, d)
+                if m == 4:
+                    np.testing.assert_allclose(table[t, d], [r1, var], rtol=1e-9, atol=1e-14)
+                    continue
+                assert abs(table[t, d, 0] - r1) < 4.0 / np.sqrt(2.0**20), (m, d)
+                if stationary and d >= 1:  # (the phase itself, d = 0, is not stationary)
+                    assert abs(table[t, d, 1] / var - 1.0) < 4.0 * np.sqrt(2.0 / 2**20)
+                # (the same sums; fastmath may reassociate them differently per call site)
+                np.testing.assert_allclose(nid._lag1_at(x, int(m), d), table[t, d],
+                                           rtol=1e-6)

@@ -4,9 +4,10 @@
 kernels and the tabulated noise identification (every statistic computed in one fused pass,
 the lag-1 ACF on the strided phase), generated from the data of :func:`_data` at octave and 10
 per decade taus, plus the noise identification at every m for dmax = 1, 2, 3. Any subset of
-statistics must reproduce it: the full set's fused-pass statistics (OADEV, MDEV, TDEV, OHDEV,
-TOTDEV) bit for bit, a statistic alone or with others to 1e-12 relative (its own loop sums
-in another order), with the identified noise, the EDF and the method unchanged.
+statistics must reproduce it to 1e-12 relative (measured ≤ 2.5e-13: the phase is now built in
+compensated blocks, :mod:`tests.unit.stats.test_phase`, and OAVAR alone sums in cache blocks;
+both only reorder round-off), with the identified noise, the EDF and the method unchanged
+(``mode="stable32"``: the reference predates the IMU interval model).
 """
 
 from __future__ import annotations
@@ -61,26 +62,28 @@ def _check(res: allan.AllanResult, ref: dict[str, np.ndarray], grid: str | int,
 
 
 @pytest.mark.parametrize("grid", _GRIDS)
-def test_all_statistics_fused_are_bit_identical_to_the_reference(
+def test_all_statistics_fused_match_the_reference(
         data: np.ndarray, ref: dict[str, np.ndarray], grid: str | int) -> None:
-    for res in allan.deviations(data, _RATE, allan.STATS, taus=grid):
-        # the fused pass is unchanged: bit for bit; the non-overlapping ADEV / HDEV loops are
-        # vectorised differently by LLVM depending on what they are compiled with (1 ulp)
-        _check(res, ref, grid, exact=res.stat not in ("adev", "hdev"))
+    # the pinned reference predates the "imu" default: it is the Stable32 model
+    for res in allan.deviations(data, _RATE, allan.STATS, taus=grid, mode="stable32"):
+        # the reference's phase was one serial compensated sum; the blocked one differs by
+        # round-off only (measured ≤ 2.5e-13 on these drift-laden channels)
+        _check(res, ref, grid, exact=False)
 
 
 @pytest.mark.parametrize("grid", _GRIDS)
 @pytest.mark.parametrize("stat", allan.STATS)
 def test_each_statistic_alone_matches_the_reference(
         data: np.ndarray, ref: dict[str, np.ndarray], grid: str | int, stat: str) -> None:
-    _check(allan.deviation(data, _RATE, stat, taus=grid), ref, grid, exact=False)
+    _check(allan.deviation(data, _RATE, stat, taus=grid, mode="stable32"), ref, grid,
+           exact=False)
 
 
 def test_every_pair_and_the_benchmark_set_match_the_reference(
         data: np.ndarray, ref: dict[str, np.ndarray]) -> None:
     sets = [*itertools.combinations(allan.STATS, 2), ("oadev", "mdev", "tdev", "ohdev", "totdev")]
     for names in sets:
-        for res in allan.deviations(data, _RATE, names, taus="octave"):
+        for res in allan.deviations(data, _RATE, names, taus="octave", mode="stable32"):
             _check(res, ref, "octave", exact=False)
 
 
