@@ -1,7 +1,7 @@
 """Peak memory of a streamed analysis (``load(..., stream=True)`` + ``pipeline.analyze``).
 
 A 240 MB recording (5 million rows x 6 channels, float64 .npy) is analysed in subprocesses;
-each one's peak resident memory comes from :func:`os.wait4`. The bound is the design's: the
+each one's peak resident memory is its own VmHWM (/proc/self/status). The bound is the design's: the
 baseline of the same analysis of a tiny recording (interpreter, imports, compiled kernels),
 plus one channel's phase (8 (N + 1) bytes; the noise identification reads long decimated
 phases in place, :data:`imunoise.stats.noise_id._COPY_POINTS`), the Welch frame buffer
@@ -39,8 +39,12 @@ with warnings.catch_warnings():
     rec = recording.load(path, rate=1000.0, kinds=kinds, gyro_unit="rad/s",
                          accel_unit="m/s^2", stream=stream)
     an = pipeline.analyze(rec)
+# VmHWM: the peak of this process's own address space. (ru_maxrss would not do: Linux carries
+# it across execve, so a child started from a large pytest process reports the parent's size.)
+hwm = next(int(line.split()[1]) for line in open("/proc/self/status")
+           if line.startswith("VmHWM:"))
 print(json.dumps({"oadev": an.allan["oadev"].deviation.tolist(), "n": rec.n_samples,
-                  "chunked": type(rec).__name__}))
+                  "chunked": type(rec).__name__, "hwm_kib": hwm}))
 """
 
 
@@ -64,10 +68,12 @@ def _run(path: Path, stream: bool) -> tuple[dict[str, object], int]:
     _, status, usage = os.wait4(proc.pid, 0)
     assert os.waitstatus_to_exitcode(status) == 0, out
     proc.returncode = 0
-    return json.loads(out.strip().splitlines()[-1]), usage.ru_maxrss * 1024  # KiB on Linux
+    del usage  # (ru_maxrss includes the parent's size at the fork: see CHILD)
+    doc = json.loads(out.strip().splitlines()[-1])
+    return doc, int(doc["hwm_kib"]) * 1024
 
 
-@pytest.mark.skipif(sys.platform != "linux", reason="ru_maxrss in KiB (Linux)")
+@pytest.mark.skipif(sys.platform != "linux", reason="VmHWM of /proc/self/status (Linux)")
 def test_streamed_analysis_stays_within_the_design_bound(tmp_path: Path) -> None:
     tiny = tmp_path / "tiny.npy"
     _write(tiny, 20_000)
